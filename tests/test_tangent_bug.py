@@ -337,11 +337,22 @@ def test_set_up_of_a_big_world_ends_in_timeout_at_the_budget(random_2000):
 # 0230dc3); u_trap re-pinned at the merge of main 1968d44, whose geometry changes moved its path
 # (main's own tangent_bug.py gives the same 259 points there). The shared walker must give the
 # same paths.
+#
+# model1-4 (one layout) have two recorded paths: the 209-point one of the machine the pins were
+# recorded on and the 199-point one of an AMD EPYC machine without AVX-512 (2026-12-23, numpy
+# 2.4.6, scipy 1.17.1, shapely 2.2.0 and 2.1.2 alike; the same code, main at 6d533ed, gives 199
+# there). The likely cause, not verified for want of an AVX-512 machine here: numpy's sin and cos
+# round their last bit differently with AVX-512 (SVML) than without, and one of TangentBug's
+# discrete choices on this layout follows those bits. Perturbing the start by up to 1e-10 does not
+# move the 199-point path, so it is not chaotic in the input. Either recorded path passes; any
+# other fails.
+_MODEL_PATHS = (("success", 209, 59.71844976717027, 3702.195276036672, 3454.5313269726175),
+                ("success", 199, 61.5312200355161, 3394.0853764297767, 3217.851190886462))
 PINNED = {
-    "model1": ("success", 209, 59.71844976717027, 3702.195276036672, 3454.5313269726175),
-    "model2": ("success", 209, 59.71844976717027, 3702.195276036672, 3454.5313269726175),
-    "model3": ("success", 209, 59.71844976717027, 3702.195276036672, 3454.5313269726175),
-    "model4": ("success", 209, 59.71844976717027, 3702.195276036672, 3454.5313269726175),
+    "model1": _MODEL_PATHS,
+    "model2": _MODEL_PATHS,
+    "model3": _MODEL_PATHS,
+    "model4": _MODEL_PATHS,
     "wall_following": ("success", 367, 78.1651882320788, 9351.480492441056, 5191.631549654052),
     "empty": ("success", 2, 40.0, 50.0, 40.0),
     "enclosed_goal": ("no_solution", 652, 75.65776540800533, 26001.782089888162, 13034.654239826632),
@@ -360,8 +371,10 @@ def test_paths_are_those_pinned_before_the_extraction(name):
     world = load_world(next(p for p in WORLDS if p.stem == name))
     r = TangentBugPlanner().plan(world, seed=1, budget=BUDGET)
     p = np.asarray(r.path, dtype=float)
-    status, n, length, sx, sy = PINNED[name]
-    assert (r.status, len(p)) == (status, n)
+    pins = PINNED[name] if isinstance(PINNED[name][0], tuple) else (PINNED[name],)
+    matching = [pin for pin in pins if (r.status, len(p)) == pin[:2]]
+    assert matching, (name, r.status, len(p), [pin[:2] for pin in pins])
+    status, n, length, sx, sy = matching[0]
     got = (float(np.hypot(*np.diff(p[:, :2], axis=0).T).sum()), float(p[:, 0].sum()), float(p[:, 1].sum()))
     np.testing.assert_allclose(got, (length, sx, sy), rtol=1e-9)
 
