@@ -8,6 +8,7 @@ components and the exact tangent visibility graph.
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -286,21 +287,177 @@ def test_the_generator_checker_answers_with_the_proof():
     assert check(_wall_with_a_contact(1e-6 * SCALE))[0] == "success"
 
 
-def test_clusters_without_a_cycle_are_dropped_and_the_answer_holds():
-    # A tree of overlapping covers (no wall, no cycle) across the goal disk, and a cover a hair
-    # (1e-7 of the scale) from the start: both are left out of the union, and the answer still
-    # agrees with the search. A ring (a cycle) and a cover crossing a wall are kept.
+def _pruning_world():
+    """Start (1, 6), goal (17, 6) with goal_radius 1, and six clusters, each listed with whether
+    it can cut the start off the goal (the answer is: reachable)."""
+    # A tree of overlapping covers (no wall, no cycle) across the goal disk: contractible.
     chain = [ellipse(16.0 + 0.9 * k, 6.8, 0.6, 0.3, 0.2 * k) for k in range(4)]
+    # A cover a hair (1e-7 of the scale) from the start, its box just short of it.
     near_start = facing_pair(1e-7 * SCALE, a=(0.01, 0.01, 0.0), b=(1.0, 0.5, 0.3), centre=(1.0, 6.0),
                              normal=0.0)[1:]
+    # A closed ring (a cycle: a pocket) and a cover on the bottom wall, both far from start and goal.
     ring = _ring((8.0, 3.0), 1.5, 8, 0.7)
     wall = [ellipse(12.0, 0.2, 0.5, 0.5)]
-    world = parse_world(doc(chain + near_start + ring + wall, goal=(17.0, 6.0), goal_radius=1.0))
-    inner, _ = freespace._polygons(world, [np.linspace(0, 2 * np.pi, 16, endpoint=False)] * len(world.covers),
-                                   np.ones(len(world.covers)))
-    kept = freespace._separating(shapely.box(*world.bounds), inner)
-    assert kept.tolist() == [False] * 5 + [True] * 9
+    # A barrier from the bottom wall to the top one, beyond the goal: opposite walls, kept.
+    barrier = [ellipse(19.7, y, 0.35, 0.35) for y in np.arange(-0.2, 12.3, 0.5)]
+    # A ring whose box meets the goal disk's (the disk outside the ring itself): kept.
+    pocket = _ring((14.6, 3.6), 1.2, 8, 0.5)
+    groups = [(chain, False), (near_start, False), (ring, False), (wall, False), (barrier, True),
+              (pocket, True)]
+    world = parse_world(doc([o for g, _ in groups for o in g], goal=(17.0, 6.0), goal_radius=1.0))
+    kept = [k for g, k in groups for _ in g]
+    return world, kept
+
+
+def test_clusters_that_cannot_separate_are_dropped_and_the_answer_holds():
+    world, kept = _pruning_world()
+    inner = freespace._polygons(world, [np.linspace(0, 2 * np.pi, 16, endpoint=False)] * len(world.covers),
+                                np.ones(len(world.covers)), False)
+    disk = freespace._disk(world.goal, world.goal_radius, 64, True)
+    box = shapely.box(*world.bounds)
+    assert freespace._separating(box, inner, shapely.Point(world.start[:2]), disk).tolist() == kept
+    # The covers' boxes alone already drop the far clusters (not the tree across the goal disk,
+    # whose box meets it, nor the cover near the start, whose box overlaps none of the others'),
+    # before any polygon is built.
+    near = freespace._near_covers(world, False, world.bounds, world.start[:2], disk.bounds)
+    boxes_far = [False] * 4 + [True] + [True] * 8 + [True] * 1
+    assert [i not in set(near.tolist()) for i in range(len(kept))] == boxes_far + [False] * (len(kept) - 14)
     assert assert_agree(world).reachable is True
+
+
+def test_a_far_ring_is_dropped_but_the_same_ring_around_the_goal_is_not():
+    # The same closed ring, once far from start and goal (reachable), once around the goal.
+    far = parse_world(doc(_ring((8.0, 6.0), 2.0, 10, 0.8)))
+    around = parse_world(doc(_ring((16.0, 6.0), 2.0, 10, 0.8), goal=(16.0, 6.0)))
+    assert assert_agree(far).reachable is True
+    assert assert_agree(around).reachable is False
+    for world in (far, around):
+        assert freespace.prove(world, only_unreachable=True).reachable is (None if world is far else False)
+
+
+def test_a_cluster_on_two_opposite_walls_is_kept_even_far_away():
+    # A barrier from wall to wall between start and goal, its box far from both: it is what
+    # separates them.
+    barrier = [ellipse(10.0, y, 0.6, 0.6) for y in np.arange(-0.3, 12.4, 0.8)]
+    world = parse_world(doc(barrier))
+    proof = assert_agree(world)
+    assert (proof.reachable, proof.by) == (False, "inscribed")
+
+
+def test_a_corner_cluster_that_walls_the_goal_in_is_kept():
+    # An arc of covers from the right wall to the bottom wall around the goal in the corner: two
+    # adjacent walls, but its box holds the goal disk, so it is kept and proves the goal sealed.
+    arc = [ellipse(20.0 - 4.0 * math.cos(t), 4.0 * math.sin(t), 0.6, 0.6)
+           for t in np.linspace(-0.2, math.pi / 2 + 0.2, 14)]
+    world = parse_world(doc(arc, goal=(19.0, 1.0)))
+    assert assert_agree(world).reachable is False
+
+
+def test_sparse_worlds_build_polygons_for_few_covers(monkeypatch):
+    # A strip of 1,000 random covers at the suite's medium density: reachable, and nearly every
+    # cluster is far from start and goal and on at most two adjacent walls.
+    world = parse_world(generate_worlds("random", 1, 3, checker=None, obstacles=1000, size=(2000.0, 40.0))[0])
+    built = []
+    real = freespace._polygons
+
+    def counting(world, anomalies, shrink, outside, subset=None):
+        polys = real(world, anomalies, shrink, outside, subset)
+        built.append(len(polys))
+        return polys
+
+    monkeypatch.setattr(freespace, "_polygons", counting)
+    proof = freespace.prove(world, only_unreachable=True)
+    assert (proof.reachable, proof.by) == (None, "not separated")
+    assert sum(built) < 0.05 * len(world.covers), built
+
+
+# ---------------------------------------------------------------------------------------
+# the deadline
+
+def test_a_deadline_already_past_answers_undecided_before_any_polygon(monkeypatch):
+    world = load_world(WORLDS / "classic" / "enclosed_goal.json")
+    assert freespace.prove(world).reachable is False  # what the proof says with time
+
+    def no_polygons(*args, **kwargs):
+        raise AssertionError("a polygon was built after the deadline")
+
+    monkeypatch.setattr(freespace, "_polygons", no_polygons)
+    monkeypatch.setattr(freespace, "_near_covers", no_polygons)
+    for only in (False, True):
+        proof = freespace.prove(world, only_unreachable=only, deadline=time.perf_counter() - 1.0)
+        assert (proof.reachable, proof.by, proof.rounds) == (None, "deadline", 0)
+        assert "stopped at the deadline" in proof.message and "undecided" in proof.message
+
+
+def test_a_generous_deadline_gives_the_same_proof():
+    for world in (load_world(WORLDS / "classic" / "enclosed_goal.json"), _wall_with_a_contact(1e-6 * SCALE),
+                  _wall_with_a_contact(-1e-6 * SCALE)):
+        for only in (False, True):
+            assert freespace.prove(world, only_unreachable=only,
+                                   deadline=time.perf_counter() + 3600.0) == freespace.prove(world, only_unreachable=only)
+
+
+class _Clock:
+    """A fake ``time.perf_counter`` that advances one second per call."""
+
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self) -> float:
+        self.t += 1.0
+        return self.t
+
+
+def _stages(monkeypatch, world, **kwargs) -> list[str]:
+    """The stages at which a whole proof of ``world`` checks its deadline, in order."""
+    stages = []
+    real = freespace._check
+
+    def recording(deadline, stage):
+        stages.append(stage)
+        real(deadline, stage)
+
+    monkeypatch.setattr(freespace, "_check", recording)
+    freespace.prove(world, deadline=math.inf, **kwargs)
+    monkeypatch.setattr(freespace, "_check", real)
+    return stages
+
+
+def test_the_deadline_is_checked_inside_the_union_and_the_cluster_queries(monkeypatch):
+    # Batches of one or two polygons, so that the union and the queries are loops of GEOS calls;
+    # a clock that passes the deadline after k checks stops the proof at check k + 1, wherever
+    # that is.
+    monkeypatch.setattr(freespace, "UNION_BATCH", 2)
+    monkeypatch.setattr(freespace, "UNION_FAN_IN", 2)
+    monkeypatch.setattr(freespace, "QUERY_BATCH", 1)
+    world = load_world(WORLDS / "classic" / "enclosed_goal.json")
+    assert freespace.prove(world) == freespace.prove(world, deadline=math.inf)  # batches change nothing
+    assert freespace.prove(world).reachable is False
+    clock = _Clock()
+    monkeypatch.setattr(freespace.time, "perf_counter", clock)
+    stages = _stages(monkeypatch, world)
+    assert stages.count("the covers' clusters") > 2 and stages.count("the union of the covers") > 2
+    for k, stage in enumerate(stages):
+        clock.t = 0.0
+        proof = freespace.prove(world, deadline=k + 0.5)
+        assert (proof.reachable, proof.by) == (None, "deadline")
+        assert f"({stage})" in proof.message
+        assert clock.t == k + 1  # stopped at the first check past the deadline, no later
+
+
+def test_the_deadline_stops_the_refinement_in_a_later_round(monkeypatch):
+    world = _wall_with_a_contact(1e-9 * SCALE)
+    full = freespace.prove(world)
+    assert full.reachable is True and full.rounds >= 2
+    clock = _Clock()
+    monkeypatch.setattr(freespace.time, "perf_counter", clock)
+    stages = _stages(monkeypatch, world)
+    assert "refining the contacts" in stages
+    second = stages.index("between rounds", 1)  # where round 1 starts
+    clock.t = 0.0
+    proof = freespace.prove(world, deadline=second + 1.5)  # past at round 1's second check
+    assert (proof.reachable, proof.by, proof.rounds) == (None, "deadline", 1)
+    assert f"({stages[second + 1]})" in proof.message
 
 
 def test_a_geos_failure_is_undecided_not_a_crash(monkeypatch):
