@@ -208,6 +208,16 @@ def _covers(bodies: Iterable[Body], safety: float) -> geometry.Ellipses:
 def _clearance_ok(bodies: list[Body], points, safety: float, clearance: float) -> bool:
     if not bodies:
         return True
+    # A cover lies within its larger semi-axis (+ safety) of its centre, so a point farther than that
+    # plus the clearance (and a margin far above the exact distance's rounding) is clear without the
+    # exact distance; the rest get it. The verdict, hence every seed's draws, is the exact test's.
+    def surely_clear(px, py, cx, cy, a, b) -> bool:
+        reach = max(a, b) + safety
+        d = math.hypot(px - cx, py - cy)
+        return d - reach >= clearance + 1e-9 * (d + reach)
+
+    if all(surely_clear(px, py, cx, cy, a, b) for cx, cy, a, b, _ in bodies for px, py in points):
+        return True
     d = geometry.signed_distance(np.asarray(points, float), _covers(bodies, safety))
     return bool(d.min() >= clearance)
 

@@ -107,6 +107,44 @@ def test_dense_random_worlds_are_rejected_in_milliseconds_with_a_clear_reason():
     assert all("goal unreachable (the free space separates start and goal" in why for why in seen)
 
 
+def test_a_cover_far_from_start_and_goal_is_accepted_without_the_exact_distance(monkeypatch):
+    # The generator's per-draw clearance test: a body whose bounding circle (larger semi-axis +
+    # safety) is farther than the clearance from every point needs no exact distance.
+    from bench import generate
+
+    def exact(*args, **kwargs):
+        raise AssertionError("the exact distance was computed")
+
+    far = (10.0, 0.0, 2.0, 1.0, 0.3)  # circle of radius 2.5 about (10, 0): 7.5 from the origin
+    monkeypatch.setattr(generate.geometry, "signed_distance", exact)
+    assert generate._clearance_ok([far], [(0.0, 0.0), (0.0, 1.0)], 0.5, 7.0)
+    with pytest.raises(AssertionError, match="exact distance"):  # within its circle: exact test
+        generate._clearance_ok([far], [(0.0, 0.0)], 0.5, 7.6)
+
+
+def test_the_clearance_shortcut_agrees_with_the_exact_distance():
+    # Bodies whose circle bound is just above, at, or below the clearance, and whose exact distance
+    # straddles it: the verdict (hence every seed's later draws) is the exact test's.
+    from bench import generate
+
+    rng = np.random.default_rng(4)
+    cases = 0
+    for _ in range(400):
+        a = rng.uniform(0.5, 2.5)
+        body = (float(rng.uniform(-6, 6)), float(rng.uniform(-6, 6)), a, a * rng.uniform(0.2, 1.0),
+                float(rng.uniform(0, math.pi)))
+        pts = [(0.0, 0.0)]
+        exact = float(geometry.signed_distance(np.array(pts), generate._covers([body], 0.5)).min())
+        circle = math.hypot(body[0], body[1]) - (a + 0.5)
+        for clearance in (exact, exact - 1e-12, exact + 1e-12, circle, circle + 1e-12, circle - 1e-12,
+                          rng.uniform(circle, exact) if circle < exact else exact):
+            if clearance < 0:
+                continue
+            cases += 1
+            assert generate._clearance_ok([body], pts, 0.5, clearance) == (exact >= clearance)
+    assert cases > 1000
+
+
 def test_checker_names():
     g = generate_world("corridor", 3, 0, checker="optimal-planner", width=1.5)
     assert g.verdict == "success" and g.doc == generate_world("corridor", 3, 0, width=1.5).doc
