@@ -145,14 +145,15 @@ def _dense_walled_off(covers: int):
                         "safety": 0.5, "obstacles": obstacles})
 
 
+@pytest.mark.parametrize("world", ["dense10000"])
 @pytest.mark.parametrize("budget", [0.05, 0.2])
-def test_bench_proof_overrun_past_its_deadline(benchmark, budget):
+def test_bench_proof_overrun_past_its_deadline(benchmark, world, budget):
     """How far past ``deadline = start + budget`` the proof returns on a dense walled-off world of
     10,000 covers, whose whole proof takes about 1 s: ``extra_info["overrun_s"]`` (wall) is the
     longest of the rounds; the answer is undecided, never a guess."""
     if benchmark.disabled:
         pytest.skip("a 10,000-cover world: timed only with --benchmark-enable")
-    w = _dense_walled_off(10_000)
+    w = _dense_walled_off(int(world.removeprefix("dense")))
     overruns = []
 
     def run():
