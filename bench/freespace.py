@@ -389,14 +389,14 @@ def _bracket(world, anomalies, shrink, box, start, g, r, max_rounds, only_unreac
         state["round"] = rnd
         _check(deadline, "between rounds")
         verts = sum(len(t) for t in anomalies)
-        disk_out, disk_in = _disk(g, r, disk_m, True), _disk(g, r, disk_m, False)
+        disk_out = _disk(g, r, disk_m, True)
         if not _reaches(world, anomalies, shrink, False, box, start, disk_out, deadline):
             return Proof(False, "inscribed", rnd, verts,
                          "the free space separates start and goal (proved on the covers' inscribed polygons)")
         if only_unreachable:
             return Proof(None, "not separated", rnd, verts,
                          "the inscribed polygons do not separate start and goal (reachability not checked)")
-        if _reaches(world, anomalies, shrink, True, box, start, disk_in, deadline):
+        if _reaches(world, anomalies, shrink, True, box, start, _disk(g, r, disk_m, False), deadline):
             return Proof(True, "circumscribed", rnd, verts,
                          "a free path joins start and goal (proved outside the covers' circumscribed polygons)")
         if rnd == max_rounds:
