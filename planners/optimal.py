@@ -721,6 +721,31 @@ def _wall_bounds(p_lo: np.ndarray, p_hi: np.ndarray, dirs: np.ndarray, bounds, t
     return out
 
 
+def _tangent_wall_bounds(p_lo: np.ndarray, p_hi: np.ndarray, cuts: np.ndarray, bounds,
+                         tol: float) -> list[np.ndarray]:
+    """:func:`_wall_bounds` for the two families of rays along a cover's tangent lines: directions
+    +t(alpha) and -t(alpha), t = (-sin alpha, cos alpha), on the pieces between consecutive ``cuts``
+    (the last piece wraps to cuts[0] + 2 pi). The same bounds, from one evaluation of the sines and
+    cosines: a direction's component towards a wall is, at its worse end, the min (or minus the max)
+    of the two ends' sines or cosines."""
+    x0, y0, x1, y1 = bounds
+    nxt = np.r_[cuts[1:], cuts[0] + 2 * np.pi]
+    sa, ca, sb, cb = np.sin(cuts), np.cos(cuts), np.sin(nxt), np.cos(nxt)
+    smin, smax = np.minimum(sa, sb), np.maximum(sa, sb)
+    cmin, cmax = np.minimum(ca, cb), np.maximum(ca, cb)
+    rooms = (max(p_hi[0] - x0, 0.0) + tol, max(x1 - p_lo[0], 0.0) + tol,
+             max(p_hi[1] - y0, 0.0) + tol, max(y1 - p_lo[1], 0.0) + tol)
+    out = []
+    # speed towards the walls x0, x1, y0, y1 at the worse end: +t has components (-sin, cos)
+    for rates in ((smin, -smax, -cmax, cmin), (-smax, smin, cmin, -cmax)):
+        best = np.full(len(cuts), np.inf)
+        for rate, room in zip(rates, rooms):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                best = np.minimum(best, np.where(rate > 0, room / rate, np.inf))
+        out.append(best)
+    return out
+
+
 def _envelope(cuts: np.ndarray, lo: np.ndarray, hi: np.ndarray, weight: np.ndarray,
               walls: np.ndarray) -> np.ndarray:
     """Per direction, the min over the blockers blocking it of their bound: (e,) on the closed piece p
@@ -733,9 +758,15 @@ def _envelope(cuts: np.ndarray, lo: np.ndarray, hi: np.ndarray, weight: np.ndarr
     e = len(cuts)
     piece = np.full(2 * e, np.inf)
     at_cut = np.full(2 * e, np.inf)
-    for m in np.argsort(-weight, kind="stable"):  # the smallest bound painted last wins
-        piece[lo[m]:hi[m]] = weight[m]
-        at_cut[lo[m] + 1:hi[m]] = weight[m]
+    span = hi - lo
+    if len(span):
+        # every (blocker, piece) pair it blocks, as flat indices: the minimum per piece wins
+        off = np.arange(int(span.sum())) - np.repeat(np.cumsum(span) - span, span)
+        idx = np.repeat(lo, span) + off
+        w = np.repeat(weight, span)
+        np.minimum.at(piece, idx, w)
+        inside = off > 0  # the cuts strictly inside the open arc
+        np.minimum.at(at_cut, idx[inside], w[inside])
     piece = np.minimum(np.minimum(piece[:e], piece[e:]), walls)
     at_cut = np.minimum(np.minimum(at_cut[:e], at_cut[e:]), np.minimum(walls, np.roll(walls, 1)))
     return np.stack([piece, at_cut])
@@ -788,7 +819,7 @@ class _Sight:
     test shrinks them) and the box's walls. A cover whose distance exceeds the bound cannot be
     reached by a free segment, so only the covers within it are candidates."""
 
-    def __init__(self, world: World, tol: float):
+    def __init__(self, world: World, tol: float, samples: int = 32):
         from scipy.spatial import cKDTree
 
         self.world = world
@@ -802,9 +833,16 @@ class _Sight:
         self.shrunk = Ellipses.from_arrays(self.covers.centers, self.covers.semi_axes * self.shrink[:, None],
                                            self.covers.angles) if n else self.covers
         self.tree = cKDTree(self.covers.centers) if n else None
+        self.params = tangents._params(self.covers)
+        # each cover's erosion that the segment test's shrinking contains (see _cover_bound)
+        self.delta = tol * self.rho / np.maximum(amin, 1e-300) if n else np.zeros(0)
+        self.pairs = _PairCache(self.covers, samples)
         self.grid = np.linspace(0.0, 2.0 * np.pi, _GRID, endpoint=False)
         self.first_k = _FIRST_K
         self.check = None  # the deadline, set by the search
+        # the nearest covers the last bound was built from (None: all covers): the covers most
+        # likely to block the segments from the same cover or point, tested first
+        self.last_near: np.ndarray | None = None
 
     def candidates(self, center: np.ndarray, reach: float, pad: float, exclude: int = -1) -> np.ndarray:
         """Covers j with |center - c_j| - pad - rho_j <= reach (sorted indices)."""
@@ -832,10 +870,12 @@ class _Sight:
         n = len(self.covers) - (exclude >= 0)
         if n <= self.first_k:  # a bound from all the covers would admit about all of them anyway
             idx = np.arange(len(self.covers))
+            self.last_near = None
             return idx[idx != exclude]
         k = min(n, self.first_k)
         while True:
             near, reach = self._nearest(center, k, exclude)
+            self.last_near = near
             bound = bound_of(near)
             if k < n and bound.max > _FAR * (reach + pad):
                 # some rays run past the nearest covers (blocked only by far walls): a ball that
@@ -906,26 +946,44 @@ class _Sight:
     def _cover_bound(self, i: int, idx: np.ndarray) -> float:
         """Bound on the free length of the rays from the support point p(alpha) of cover i along its
         tangent line (normal alpha), both ways, over all alpha. The tangent line of i at normal alpha
-        meets the (shrunk) cover k iff -h_k(alpha + pi) < h_i(alpha) < h_k(alpha); that changes only at
-        their common tangents, which cut the circle of alpha into pieces. For a cover disjoint from i
-        (it has inner common tangents) the chord lies on one side of p(alpha) throughout a piece."""
-        sh = self.shrunk.take(idx)
-        ei = self.covers.take(np.zeros(len(idx), dtype=int) + i)
-        bt, use = tangents.sign_change_bitangents(ei, sh)  # use: disjoint, its four common tangents found
-        rows = np.nonzero(use[bt.pair])[0]
-        rows = rows[np.lexsort((bt.alpha[rows], bt.pair[rows]))]
-        roots = bt.alpha[rows].reshape(-1, 4)  # per blocker, sorted
-        blk = bt.pair[rows].reshape(-1, 4)[:, 0]
-        m = len(blk)
+        meets a blocker k iff -h_k(alpha + pi) < h_i(alpha) < h_k(alpha); that changes only at their
+        common tangents, which cut the circle of alpha into pieces. For a cover disjoint from i (it
+        has inner common tangents) the chord lies on one side of p(alpha) throughout a piece.
+
+        The segment test lets a segment graze a cover by the clearance tolerance, so the blocker is
+        cover k eroded by delta_k = tol a_max / a_min (support h_k - delta_k): every point at least
+        delta_k inside k's boundary lies in k shrunk as the segment test shrinks it, so what meets
+        the eroded cover is blocked. Its common tangents with i are those of k itself (cached per
+        pair, the same lines the search joins) moved by one Newton step on h_i - h_k + delta_k and
+        h_i + h_k(. + pi) - delta_k; a blocker whose lines would move by more than 1e-6 rad (nearly
+        touching covers) is left out, which only loosens the bound."""
+        complete, alpha = self.pairs.lines(i, idx)
+        use = np.nonzero(complete)[0]
+        roots = alpha[use]  # (m, 4): outer, outer, inner, inner, in i's frame
+        m = len(use)
+        if m:
+            pi_ = tuple(np.full(4 * m, v[i]) for v in self.params)
+            pk = tuple(np.repeat(v[idx[use]], 4) for v in self.params)
+            delta = np.repeat(self.delta[idx[use]], 4)
+            inner = np.tile(np.array([False, False, True, True]), m)
+            x = roots.ravel()
+            # one step: the lines move by about delta / |g'| (~1e-12 rad), so the step's own error,
+            # of the order of that squared, is far below the angles' rounding
+            h1, d1 = tangents._h(pi_, x, True)
+            h2, d2 = tangents._h(pk, np.where(inner, x + np.pi, x), True)
+            g = np.where(inner, h1 + h2 - delta, h1 - h2 + delta)
+            dg = np.where(inner, d1 + d2, d1 - d2)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                x = x - g / dg
+            moved = np.abs(x - roots.ravel()).reshape(-1, 4).max(axis=1)
+            good = np.isfinite(moved) & (moved <= 1e-6)
+            use, roots = use[good], np.sort(np.mod(x.reshape(-1, 4)[good], 2 * np.pi), axis=1)
+            m = len(use)
+        blk = use
         c = self.covers.centers[i]
         r = float(self.rho[i])
         cuts = np.unique(np.concatenate([roots.ravel(), self.grid]))
-        nxt = np.r_[cuts[1:], cuts[0] + 2 * np.pi]
-        walls = []
-        for sign in (1.0, -1.0):
-            t0 = sign * np.stack([-np.sin(cuts), np.cos(cuts)], axis=1)
-            t1 = sign * np.stack([-np.sin(nxt), np.cos(nxt)], axis=1)
-            walls.append(_wall_bounds(c - r, c + r, np.stack([t0, t1], axis=1), self.world.bounds, self.tol))
+        walls = _tangent_wall_bounds(c - r, c + r, cuts, self.world.bounds, self.tol)
         if m == 0:
             return _Bound(cuts, [np.stack([w, np.minimum(w, np.roll(w, 1))]) for w in walls],
                           [-np.pi / 2, np.pi / 2])
@@ -934,21 +992,24 @@ class _Sight:
         start = roots
         end = np.roll(roots, -1, axis=1)
         mids = 0.5 * (start + np.where(end > start, end, end + 2 * np.pi))  # (m, 4)
-        sk = sh.take(blk)
-        pk = tuple(np.repeat(v, 4) for v in tangents._params(sk))
+        pk = tuple(np.repeat(v[idx[blk]], 4) for v in self.params)
+        delta = np.repeat(self.delta[idx[blk]], 4)
         mf = mids.ravel()
-        hi_ = tangents._h(tangents._params(self.covers.take(np.zeros(4 * m, dtype=int) + i)), mf)
-        meets = (hi_ < tangents._h(pk, mf)) & (hi_ > -tangents._h(pk, mf + np.pi))
+        pi_ = tuple(np.full(4 * m, v[i]) for v in self.params)
+        hi_ = tangents._h(pi_, mf)
+        meets = (hi_ < tangents._h(pk, mf) - delta) & (hi_ > delta - tangents._h(pk, mf + np.pi))
         ci = self.covers.take(np.zeros(4 * m, dtype=int) + i)
         p = _boundary_points(ci, tangents.support_anomaly(ci, mf))
         t = np.stack([-np.sin(mf), np.cos(mf)], axis=1)
         cx, cy, ax, ay, th = pk
         cs, sn = np.cos(th), np.sin(th)
         dx, dy = p[:, 0] - cx, p[:, 1] - cy
+        # which side of p the chord lies on: the eroded cover's chord is part of cover k's, and p
+        # (on cover i, disjoint from k) is on neither, so k's own chord tells
         uv = ((dx * cs + dy * sn) * (t[:, 0] * cs + t[:, 1] * sn) / (ax * ax)
               + (-dx * sn + dy * cs) * (-t[:, 0] * sn + t[:, 1] * cs) / (ay * ay))
         forward = uv < 0  # the chord's middle, -u.v / |v|^2 in the unit frame, is ahead of p
-        weight = np.repeat(np.hypot(*(sk.centers - c).T) + r + self.rho[idx[blk]], 4)
+        weight = np.repeat(np.hypot(*(self.covers.centers[idx[blk]] - c).T) + r + self.rho[idx[blk]], 4)
         lo, hi = _arc_indices(cuts, start.ravel(), end.ravel())
         meets &= start.ravel() != end.ravel()  # a double root (touching covers) bounds no arc
         # family 0 travels along t(alpha), at angle alpha + pi/2; family 1 along -t(alpha)
@@ -957,29 +1018,154 @@ class _Sight:
         return _Bound(cuts, rows, [-np.pi / 2, np.pi / 2])
 
 
-def _bitangents(e1: Ellipses, e2: Ellipses, samples: int) -> tangents.Bitangents:
-    """tangents.bitangents of the pairs, the disjoint ones the cheap way (their four lines from the
-    grid's sign changes are all there are) and the rest with the full search."""
-    bt, complete = tangents.sign_change_bitangents(e1, e2, samples)
-    rest = np.nonzero(~complete)[0]
-    if not len(rest):
-        return bt
-    keep = complete[bt.pair]
-    full = tangents.bitangents(e1.take(rest), e2.take(rest), samples)
-    parts = [(bt.pair[keep], bt.kind[keep], bt.alpha[keep], bt.phi1[keep], bt.phi2[keep], bt.p1[keep], bt.p2[keep]),
-             (rest[full.pair], full.kind, full.alpha, full.phi1, full.phi2, full.p1, full.p2)]
-    cat = [np.concatenate([p[k] for p in parts]) for k in range(7)]
-    return tangents.Bitangents(cat[0].astype(int), cat[1].astype(int), cat[2], cat[3], cat[4],
-                               cat[5].reshape(-1, 2), cat[6].reshape(-1, 2))
+class _PairCache:
+    """The common tangents of pairs of covers, computed once per unordered pair (both covers' sight
+    bounds and the search's segments use them). Disjoint pairs whose four lines the grid's sign
+    changes show (tangents.sign_change_bitangents) are *complete*; for the others only that is kept.
+
+    A line is stored by its normal angle alpha in the frame of the pair's lower-numbered cover
+    (the line n(alpha) . x = h_lo(alpha), n pointing away from it): an outer line has the same
+    normal from either cover, an inner one the opposite normal, alpha + pi."""
+
+    def __init__(self, covers: Ellipses, samples: int):
+        self.covers, self.samples = covers, samples
+        self.n = len(covers)
+        self.row: dict[int, int] = {}
+        self.alpha = np.empty((256, 4))
+        self.complete = np.empty(256, dtype=bool)
+        self.size = 0
+
+    def lines(self, i: int, others: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """For the pairs (i, others[k]): whether each is complete, and its four lines' normal angles
+        in i's frame, [outer, outer, inner, inner] (meaningful where complete): (m,), (m, 4)."""
+        others = np.asarray(others, dtype=int)
+        lo, hi = np.minimum(others, i), np.maximum(others, i)
+        keys = (lo * self.n + hi).tolist()
+        get = self.row.get
+        rows = np.array([get(k, -1) for k in keys], dtype=int)
+        new = np.nonzero(rows < 0)[0]
+        if len(new):
+            rows[new] = self._compute(lo[new], hi[new], [keys[k] for k in new.tolist()])
+        alpha = self.alpha[rows]
+        alpha[others < i, 2:] += np.pi  # i is the pair's second cover: its inner normals are opposite
+        return self.complete[rows], np.mod(alpha, 2 * np.pi)
+
+    def _compute(self, lo: np.ndarray, hi: np.ndarray, keys: list[int]) -> np.ndarray:
+        bt, complete = tangents.sign_change_bitangents(self.covers.take(lo), self.covers.take(hi), self.samples)
+        k = len(lo)
+        alpha = np.full((k, 4), np.nan)
+        sel = np.nonzero(complete[bt.pair])[0]
+        sel = sel[np.lexsort((bt.kind[sel], bt.pair[sel]))]  # per pair: outer, outer, inner, inner
+        alpha[complete] = bt.alpha[sel].reshape(-1, 4)
+        if self.size + k > len(self.alpha):
+            cap = max(2 * len(self.alpha), self.size + k)
+            self.alpha = np.resize(self.alpha, (cap, 4))
+            self.complete = np.resize(self.complete, cap)
+        rows = np.arange(self.size, self.size + k)
+        self.alpha[rows] = alpha
+        self.complete[rows] = complete
+        self.size += k
+        self.row.update(zip(keys, rows.tolist()))
+        return rows
+
+    def bitangents(self, i: int, others: np.ndarray) -> tangents.Bitangents:
+        """tangents.bitangents of the pairs (cover i, others[k]) (``pair`` indexes ``others``): the
+        complete pairs' lines from the cache, the rest from the full search."""
+        others = np.asarray(others, dtype=int)
+        complete, alpha = self.lines(i, others)
+        ok = np.nonzero(complete)[0]
+        pair = np.repeat(ok, 4)
+        a1 = alpha[ok].ravel()
+        inner = np.tile(np.array([False, False, True, True]), len(ok))
+        e1 = self.covers.take(np.full(len(pair), i))
+        e2 = self.covers.take(others[pair])
+        phi1 = tangents.support_anomaly(e1, a1)
+        phi2 = tangents.support_anomaly(e2, np.where(inner, a1 + np.pi, a1))
+        parts = [(pair, np.where(inner, tangents.INNER, tangents.OUTER), a1, phi1, phi2,
+                  _boundary_points(e1, phi1), _boundary_points(e2, phi2))]
+        rest = np.nonzero(~complete)[0]
+        if len(rest):
+            full = tangents.bitangents(self.covers.take(np.full(len(rest), i)), self.covers.take(others[rest]),
+                                       self.samples)
+            parts.append((rest[full.pair], full.kind, full.alpha, full.phi1, full.phi2, full.p1, full.p2))
+        cat = [np.concatenate([q[k] for q in parts]) for k in range(7)]
+        return tangents.Bitangents(cat[0].astype(int), cat[1].astype(int), cat[2], cat[3], cat[4],
+                                   cat[5].reshape(-1, 2), cat[6].reshape(-1, 2))
+
+
+class _CoverGrid:
+    """A uniform grid of the covers' bounding circles: which covers a segment may enter.
+
+    Cover k is listed in every cell that the box of its bounding circle (radius rho_k), grown by half
+    a cell, overlaps. A segment that enters cover k passes within rho_k of its centre, at a point q;
+    the segment is sampled at most one cell apart, so some sample lies within half a cell of q, and
+    that sample's cell lists k. The covers listed in the cells of a segment's samples therefore
+    include every cover it enters: a superset, for the exact test to decide."""
+
+    MAX_CELLS = 4_000_000  # the cell grows past rho_max when the covers' extent would need more
+    MAX_SAMPLES = 500_000  # samples per batch of segments (memory)
+
+    def __init__(self, centers: np.ndarray, rho: np.ndarray):
+        self.n = len(centers)
+        lo = (centers - rho[:, None]).min(axis=0)
+        hi = (centers + rho[:, None]).max(axis=0)
+        ext = np.maximum(hi - lo, 1e-300)
+        h = max(float(rho.max()), math.sqrt(float(ext[0] * ext[1]) / self.MAX_CELLS), 1e-12 * float(ext.max()))
+        self.h = h
+        grow = 0.5 * h * (1.0 + 1e-9)
+        self.origin = lo - h
+        self.shape = np.floor((hi + h - self.origin) / h).astype(int) + 2
+        c0 = np.floor((centers - rho[:, None] - grow - self.origin) / h).astype(int)
+        c1 = np.floor((centers + rho[:, None] + grow - self.origin) / h).astype(int)
+        nx, ny = c1[:, 0] - c0[:, 0] + 1, c1[:, 1] - c0[:, 1] + 1
+        cnt = nx * ny
+        cover = np.repeat(np.arange(self.n), cnt)
+        j = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        ix = c0[cover, 0] + j % nx[cover]
+        iy = c0[cover, 1] + j // nx[cover]
+        cell = ix * self.shape[1] + iy
+        order = np.argsort(cell, kind="stable")
+        self.items = cover[order]
+        self.start = np.searchsorted(cell[order], np.arange(self.shape[0] * self.shape[1] + 1))
+
+    def pairs(self, p0: np.ndarray, p1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(segment, cover) index pairs, each once, that include every cover each segment enters."""
+        d = p1 - p0
+        m = np.floor(np.hypot(d[:, 0], d[:, 1]) / self.h).astype(int) + 2  # spacing <= h
+        rows_out, cols_out = [], []
+        ends = np.cumsum(m)
+        s = 0
+        while s < len(p0):
+            e = max(s + 1, int(np.searchsorted(ends, (ends[s - 1] if s else 0) + self.MAX_SAMPLES, side="right")))
+            mm = m[s:e]
+            seg = np.repeat(np.arange(s, e), mm)
+            j = np.arange(int(mm.sum())) - np.repeat(np.cumsum(mm) - mm, mm)
+            t = j / (mm - 1)[seg - s]
+            x = p0[seg] + t[:, None] * d[seg]
+            c = np.floor((x - self.origin) / self.h).astype(int)
+            ok = (c[:, 0] >= 0) & (c[:, 1] >= 0) & (c[:, 0] < self.shape[0]) & (c[:, 1] < self.shape[1])
+            seg, cell = seg[ok], c[ok, 0] * self.shape[1] + c[ok, 1]
+            first, count = self.start[cell], self.start[cell + 1] - self.start[cell]
+            take = np.repeat(first, count) + (np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count))
+            key = np.unique(np.repeat(seg, count) * self.n + self.items[take])
+            rows_out.append(key // self.n)
+            cols_out.append(key % self.n)
+            s = e
+        if not rows_out:
+            return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
+        return np.concatenate(rows_out), np.concatenate(cols_out)
 
 
 class _SegmentTest:
     """segments_free with the covers' indexes built once per plan: a batch of segments is paired with
     the covers near it (a k-d tree of the centres), those pairs are thinned by the covers' bounding
     circles (a segment that enters a cover passes within its largest semi-axis of the centre), and the
-    exact test runs only on what remains; batches spread over much of the world use the STRtree."""
+    exact test runs only on what remains; batches spread over much of the world use a grid of the
+    covers (_CoverGrid), whose cost grows with the segments' length, not with the number of covers
+    near their bounding box (shapely's STRtree with an intersects predicate cost ~50 us per long
+    segment in sparse worlds)."""
 
-    DENSE_PAIRS = 2_000_000  # above this many segment-cover pairs, the STRtree
+    DENSE_PAIRS = 20_000  # above this many segment-cover pairs, the grid of covers
 
     def __init__(self, covers: Ellipses, tol: float, dense_limit: int, kdtree, rho: np.ndarray):
         import shapely
@@ -989,13 +1175,40 @@ class _SegmentTest:
         self.check = None  # the deadline, set by the search
         self.rho_max = float(rho.max()) if len(rho) else 0.0
         self.tree = None
+        self.grid = None  # a _CoverGrid, built on first need
         if len(covers) > dense_limit:
             b = covers.bounding_boxes()
             self.tree = shapely.STRtree(shapely.box(b[:, 0], b[:, 1], b[:, 2], b[:, 3]))
 
     CHUNK = 256  # segments per batch: the deadline is checked between batches
 
-    def free(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
+    FIRST_PAIRS = 65_536  # segment-cover pairs per batch of the first (local) passes
+    FIRST_NEAR = 64  # covers in the first pass (measured: 16, 32, 64 on the scaling worlds)
+
+    def free(self, p0: np.ndarray, p1: np.ndarray, first: np.ndarray | None = None) -> np.ndarray:
+        """Whether each segment p0[k] -> p1[k] enters no cover (shrunk by ``tol``), as segments_free.
+
+        ``first``: covers to test every segment against first (the covers nearest to where the
+        segments start). Most candidate segments are blocked, and by a cover near their start, so
+        this cheap dense pass leaves few for the full test, whose cost grows with the segment's
+        length; the full test then sees all covers again, so the answer is the same either way."""
+        if first is not None and len(first) and len(p0):
+            # the nearest FIRST_NEAR covers, then the next 3 FIRST_NEAR: each pass on what survived
+            keep = np.ones(len(p0), dtype=bool)
+            for group in (first[:self.FIRST_NEAR], first[self.FIRST_NEAR:self.FIRST_NEAR]):
+                if not len(group):
+                    continue
+                idx = np.nonzero(keep)[0]
+                step = max(1, self.FIRST_PAIRS // len(group))
+                for s in range(0, len(idx), step):
+                    if self.check is not None:
+                        self.check("segment tests")
+                    rows = idx[s:s + step]
+                    keep[rows] = ~self._blocked_by(p0[rows], p1[rows], group)
+            out = np.zeros(len(p0), dtype=bool)
+            if keep.any():
+                out[keep] = self.free(p0[keep], p1[keep])
+            return out
         if len(p0) > self.CHUNK:
             out = np.empty(len(p0), dtype=bool)
             for s in range(0, len(p0), self.CHUNK):
@@ -1009,29 +1222,50 @@ class _SegmentTest:
         hi = np.maximum(p0.max(axis=0), p1.max(axis=0))
         near = np.asarray(self.kdtree.query_ball_point(0.5 * (lo + hi), 0.5 * math.dist(lo, hi) + self.rho_max
                                                        + 1e-9 * (1.0 + float(np.abs(hi).max()))), dtype=int)
-        free = np.ones(len(p0), dtype=bool)
         if len(near) * len(p0) <= self.DENSE_PAIRS:
-            if not len(near):
-                return free
-            c = self.covers.centers[near]
-            d = p1 - p0
-            dd = np.einsum("kj,kj->k", d, d)
-            rel = c[None, :, :] - p0[:, None, :]  # (s, m, 2)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                t = np.clip(np.einsum("smj,sj->sm", rel, d) / dd[:, None], 0.0, 1.0)
-            t = np.where(dd[:, None] > 0, t, 0.0)
-            off = rel - t[..., None] * d[:, None, :]
-            r = self.rho[near] * (1.0 + 1e-9)
-            rows, cols = np.nonzero(np.einsum("smj,smj->sm", off, off) < (r * r)[None, :])
-            cols = near[cols]
-        else:
-            import shapely
-
-            rows, cols = self.tree.query(shapely.linestrings(np.stack([p0, p1], axis=1)), predicate="intersects")
+            return ~self._blocked_by(p0, p1, near)
+        if self.grid is None:
+            self.grid = _CoverGrid(self.covers.centers, self.rho)
+        free = np.ones(len(p0), dtype=bool)
+        rows, cols = self.grid.pairs(p0, p1)
         if len(rows):
-            hit = _pair_enters(p0[rows], p1[rows], self.covers, cols, self.tol)
-            free[rows[hit]] = False
+            # the bounding-circle test, then the exact one, on the listed pairs only
+            blocked = np.zeros(len(rows), dtype=bool)
+            d = p1[rows] - p0[rows]
+            dd = np.einsum("kj,kj->k", d, d)
+            rel = self.covers.centers[cols] - p0[rows]
+            t = np.clip(np.einsum("kj,kj->k", rel, d) * np.divide(1.0, dd, out=np.zeros_like(dd), where=dd > 0),
+                        0.0, 1.0)
+            off = rel - t[:, None] * d
+            r = self.rho[cols] * (1.0 + 1e-9)
+            near = np.einsum("kj,kj->k", off, off) < r * r
+            blocked[near] = _pair_enters(p0[rows[near]], p1[rows[near]], self.covers, cols[near], self.tol)
+            free[rows[blocked]] = False
         return free
+
+    def _blocked_by(self, p0: np.ndarray, p1: np.ndarray, near: np.ndarray) -> np.ndarray:
+        """Whether each segment enters one of the covers ``near``: every pair, thinned by the covers'
+        bounding circles (a segment entering a cover passes within its largest semi-axis of the
+        centre), then the exact test."""
+        blocked = np.zeros(len(p0), dtype=bool)
+        if not len(near) or not len(p0):
+            return blocked
+        c = self.covers.centers[near]
+        dx, dy = (p1 - p0).T
+        dd = dx * dx + dy * dy
+        inv = np.divide(1.0, dd, out=np.zeros_like(dd), where=dd > 0)  # a point segment: t = 0
+        # (s, m): the centre relative to the segment's start, the closest point's parameter, the offset
+        rx = c[None, :, 0] - p0[:, 0, None]
+        ry = c[None, :, 1] - p0[:, 1, None]
+        t = np.clip((rx * dx[:, None] + ry * dy[:, None]) * inv[:, None], 0.0, 1.0)
+        rx -= t * dx[:, None]
+        ry -= t * dy[:, None]
+        r = self.rho[near] * (1.0 + 1e-9)
+        rows, cols = np.nonzero(rx * rx + ry * ry < (r * r)[None, :])
+        if len(rows):
+            hit = _pair_enters(p0[rows], p1[rows], self.covers, near[cols], self.tol)
+            blocked[rows[hit]] = True
+        return blocked
 
 
 class _LazyGraph:
@@ -1044,7 +1278,7 @@ class _LazyGraph:
         self.check = check if check is not None else (lambda stage="": None)
         self.covers = world.covers
         n = len(self.covers)
-        self.sight = _Sight(world, tol)
+        self.sight = _Sight(world, tol, samples)
         self.seg = _SegmentTest(self.covers, tol, dense_limit, self.sight.tree, self.sight.rho)
         self.boxes = self.covers.bounding_boxes() if n else np.zeros((0, 4))
         self.pos: list[np.ndarray] = []
@@ -1086,17 +1320,19 @@ class _LazyGraph:
             if both:
                 self.adj[b].append((a, ww, e, True))
 
-    def free_segments(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
-        """Both ends in the box (then the whole segment is) and no cover entered."""
+    def free_segments(self, p0: np.ndarray, p1: np.ndarray, first: np.ndarray | None = None) -> np.ndarray:
+        """Both ends in the box (then the whole segment is) and no cover entered (``first``: the
+        covers to test first, see _SegmentTest.free)."""
         ok = geometry.in_bounds(p0, self.world.bounds, tol=self.tol) & geometry.in_bounds(p1, self.world.bounds,
                                                                                            tol=self.tol)
         if ok.any():
-            ok[ok] = self.seg.free(p0[ok], p1[ok])
+            ok[ok] = self.seg.free(p0[ok], p1[ok], first)
         return ok
 
     def tangents_from_point(self, node: int, x: np.ndarray) -> np.ndarray:
         """Free tangent segments from point node ``node`` to the covers it can see; the new nodes."""
         idx = self.sight.from_point(x)
+        first = self.sight.last_near
         if not len(idx):
             return np.zeros(0, dtype=int)
         ph = tangents.tangent_anomalies(x, self.covers.take(idx))
@@ -1106,7 +1342,7 @@ class _LazyGraph:
         cov = np.concatenate([idx, idx])
         phs = np.concatenate([ph[:, 0], ph[:, 1]])
         pts = _boundary_points(self.covers.take(cov), phs)
-        free = self.free_segments(np.broadcast_to(x, pts.shape).copy(), pts)
+        free = self.free_segments(np.broadcast_to(x, pts.shape).copy(), pts, first)
         del e
         new = self.add_nodes(pts[free], cov[free], phs[free])
         self.add_edges(np.full(len(new), node), new, np.hypot(*(pts[free] - x).T), SEGMENT)
@@ -1118,13 +1354,13 @@ class _LazyGraph:
         self.opened[i] = True
         self.n_open += 1
         cand = self.sight.from_cover(i)
+        first = self.sight.last_near
         cand = cand[~self.opened[cand]]
         self.check("opening a cover: common tangents")
         if len(cand):
-            bt = _bitangents(self.covers.take(np.zeros(len(cand), dtype=int) + i), self.covers.take(cand),
-                             self.samples)
+            bt = self.sight.pairs.bitangents(i, cand)
             if len(bt):
-                free = self.free_segments(bt.p1, bt.p2)
+                free = self.free_segments(bt.p1, bt.p2, first)
                 if free.any():
                     j = cand[bt.pair[free]]
                     a = self.add_nodes(bt.p1[free], i, bt.phi1[free])

@@ -672,3 +672,152 @@ def test_sign_change_bitangents_complete_pairs_equal_the_full_search():
             np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
         else:
             assert inner == 0 or np.sum(fast.pair == p) < 4
+
+
+# ------------------------------------------------------------------ the lazy search's indexes (issue 17)
+
+
+def _line_key(p1, p2):
+    """A tangent segment as a sortable key, the same whichever end comes first."""
+    a, b = (tuple(p1), tuple(p2)) if tuple(p1) <= tuple(p2) else (tuple(p2), tuple(p1))
+    return a + b
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_pair_cache_gives_the_full_searchs_lines_from_either_cover(seed):
+    """_PairCache computes a pair's common tangents once, in the frame of its lower-numbered cover; asked
+    from either cover it must give what tangents.bitangents gives for that order: the same segments
+    (ends on the same covers), for disjoint pairs from the cache and for crossing ones by the full search."""
+    from bench import tangents
+    from bench.geometry import Ellipses
+    from planners.optimal import _PairCache
+
+    rng = np.random.default_rng(seed)
+    n = 60
+    covers = Ellipses.from_arrays(rng.uniform(0, 12, (n, 2)), rng.uniform(0.2, 1.5, (n, 2)), rng.uniform(0, np.pi, n))
+    cache = _PairCache(covers, 32)
+    crossing = 0
+    for i in (0, 17, n - 1, 17):  # 17 twice: the second time every pair comes from the cache
+        others = np.delete(np.arange(n), i)
+        got = cache.bitangents(i, others)
+        ref = tangents.bitangents(covers.take(np.full(len(others), i)), covers.take(others))
+        for k in range(len(others)):
+            g, r = got.pair == k, ref.pair == k
+            assert g.sum() == r.sum(), (i, others[k])
+            gs = sorted(_line_key(a, b) for a, b in zip(got.p1[g], got.p2[g]))
+            rs = sorted(_line_key(a, b) for a, b in zip(ref.p1[r], ref.p2[r]))
+            np.testing.assert_allclose(np.array(gs).reshape(-1, 4), np.array(rs).reshape(-1, 4), rtol=0, atol=1e-9)
+            # p1 lies on cover i, p2 on the other one
+            for pts, j in ((got.p1[g], i), (got.p2[g], others[k])):
+                d = pts - covers.centers[j]
+                cs, sn = math.cos(covers.angles[j]), math.sin(covers.angles[j])
+                a, b = covers.semi_axes[j]
+                norm = ((d[:, 0] * cs + d[:, 1] * sn) / a) ** 2 + ((-d[:, 0] * sn + d[:, 1] * cs) / b) ** 2
+                np.testing.assert_allclose(norm, 1.0, atol=1e-9)
+            complete, _ = cache.lines(i, others[k:k + 1])
+            crossing += int(not complete[0])
+    assert crossing > 0  # both kinds of pair were checked
+    assert cache.size == len({(min(i, j), max(i, j)) for i in (0, 17, n - 1) for j in range(n) if j != i})
+
+
+def test_cover_grid_lists_every_cover_a_segment_enters():
+    """_CoverGrid.pairs is a superset of the (segment, cover) pairs whose segment enters the cover: checked
+    against the exact test on every pair, for short, long, grazing, zero-length segments and segments
+    outside the covers' extent, with covers of very different sizes."""
+    from bench.geometry import Ellipses
+    from planners.optimal import _CoverGrid, _pair_enters
+
+    rng = np.random.default_rng(5)
+    n = 300
+    semi = np.where(rng.random((n, 1)) < 0.1, rng.uniform(2.0, 6.0, (n, 2)), rng.uniform(0.05, 0.8, (n, 2)))
+    covers = Ellipses.from_arrays(rng.uniform(0, 100, (n, 2)), semi, rng.uniform(0, np.pi, n))
+    rho = covers.semi_axes.max(axis=1)
+    grid = _CoverGrid(covers.centers, rho)
+    k = 3000
+    p0 = rng.uniform(-20, 120, (k, 2))
+    p1 = np.where(rng.random((k, 1)) < 0.5, p0 + rng.normal(0, 2, (k, 2)), rng.uniform(-20, 120, (k, 2)))
+    p1[:50] = p0[:50]  # zero length
+    # grazing: segments along a tangent line of a cover, 1e-9 inside it
+    c, a = covers.centers[:200], covers.semi_axes[:200]
+    th = covers.angles[:200]
+    u = np.stack([np.cos(th), np.sin(th)], axis=1)
+    v = np.stack([-np.sin(th), np.cos(th)], axis=1)
+    base = c + v * (a[:, 1:2] * (1 - 1e-9))
+    p0 = np.concatenate([p0, base - 3 * a[:, :1] * u])
+    p1 = np.concatenate([p1, base + 3 * a[:, :1] * u])
+    grid.MAX_SAMPLES = 5000  # several batches
+    rows, cols = grid.pairs(p0, p1)
+    listed = set(zip(rows.tolist(), cols.tolist()))
+    assert len(listed) == len(rows)  # each pair once
+    ii = np.repeat(np.arange(len(p0)), n)
+    jj = np.tile(np.arange(n), len(p0))
+    hit = _pair_enters(p0[ii], p1[ii], covers, jj, 0.0)
+    need = set(zip(ii[hit].tolist(), jj[hit].tolist()))
+    assert len(need) > 1000 and need <= listed
+    assert len(listed) < 0.2 * len(p0) * n  # and it prunes
+
+
+def test_tangent_wall_bounds_equal_wall_bounds():
+    """_tangent_wall_bounds is _wall_bounds for the two families of tangent directions, bit for bit,
+    including cuts at the axis directions where a component changes sign."""
+    from planners.optimal import _tangent_wall_bounds, _wall_bounds
+
+    rng = np.random.default_rng(2)
+    for trial in range(500):
+        cuts = np.unique(rng.uniform(0, 2 * np.pi, rng.integers(1, 40)))
+        if trial % 3 == 0:
+            cuts = np.unique(np.r_[cuts, 0.0, np.pi / 2, np.pi, 1.5 * np.pi])
+        nxt = np.r_[cuts[1:], cuts[0] + 2 * np.pi]
+        c, r = rng.uniform(-5, 15, 2), rng.uniform(0, 3)
+        got = _tangent_wall_bounds(c - r, c + r, cuts, (0.0, 0.0, 10.0, 8.0), 1e-9)
+        for fam, sign in enumerate((1.0, -1.0)):
+            t0 = sign * np.stack([-np.sin(cuts), np.cos(cuts)], axis=1)
+            t1 = sign * np.stack([-np.sin(nxt), np.cos(nxt)], axis=1)
+            ref = _wall_bounds(c - r, c + r, np.stack([t0, t1], axis=1), (0.0, 0.0, 10.0, 8.0), 1e-9)
+            assert np.array_equal(got[fam], ref)
+
+
+def test_envelope_is_the_least_bound_of_the_blockers_over_each_piece():
+    """_envelope against the plain definition: per piece the least weight of the arcs holding it, per cut
+    the least of the arcs holding it strictly inside, folded from the doubled circle, capped by the walls."""
+    from planners.optimal import _envelope
+
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        e = int(rng.integers(1, 60))
+        cuts = np.sort(rng.uniform(0, 2 * np.pi, e))
+        m = int(rng.integers(0, 40))
+        lo = rng.integers(0, e, m)
+        hi = lo + rng.integers(1, e + 1, m)
+        w = rng.uniform(1, 100, m)
+        walls = rng.uniform(20, 200, e)
+        piece = np.array([min([w[k] for k in range(m) if lo[k] <= p < hi[k] or lo[k] <= p + e < hi[k]] + [walls[p]])
+                          for p in range(e)])
+        at_cut = np.array([min([w[k] for k in range(m) if lo[k] < p < hi[k] or lo[k] < p + e < hi[k]]
+                               + [walls[p], walls[p - 1]]) for p in range(e)])
+        got = _envelope(cuts, lo, hi, w, walls)
+        np.testing.assert_array_equal(got[0], piece)
+        np.testing.assert_array_equal(got[1], at_cut)
+
+
+@pytest.mark.parametrize("graze", [0.25, 0.9])
+def test_sight_bound_keeps_a_cover_whose_tangent_grazes_a_blocker_within_the_tolerance(graze):
+    """The sight bound treats a blocker as cover k eroded by the clearance tolerance. Here the only free
+    common tangent of covers i and j, y = 1, enters cover k (above it) by less than the tolerance, so the
+    segment test counts it as free; every other ray from i towards j meets k or cover m (below, its top
+    just under y = 1). The bound must keep j; built from the covers themselves it would drop j."""
+    from planners.optimal import _LazyGraph
+
+    tol_rel = OptimalPlanner.defaults["clearance_tol"]
+    bounds = (-1.5, -3.5, 21.5, 3.1)
+    scale = math.hypot(bounds[2] - bounds[0], bounds[3] - bounds[1])
+    eps = graze * tol_rel * scale  # how far the tangent y = 1 enters cover k
+    obs = [ellipse(0, 0, 1, 1), ellipse(20, 0, 1, 1), ellipse(10, 2 - eps, 1, 1),  # i, j, k
+           ellipse(10, -1, 1, 2 - eps / 2)]  # m: from y = -3 to just under the tangent
+    w = parse_world(world_doc(obs, bounds=bounds, start=(-1.2, -3.3), goal=(21.2, -3.3), goal_radius=0.1))
+    G = _LazyGraph(w, 32, tol_rel * w.scale, 40)
+    G.sight.first_k = 2  # the bound from k and m
+    assert 1 in set(G.sight.from_cover(0).tolist())
+    free = G.free_segments(np.array([[0.0, 1.0], [0.0, -1.0]]), np.array([[20.0, 1.0], [20.0, -1.0]]))
+    assert free.tolist() == [True, False]  # the segment test: y = 1 free, y = -1 blocked by m
+    _same_answer(w)
