@@ -1168,17 +1168,12 @@ class _SegmentTest:
     DENSE_PAIRS = 20_000  # above this many segment-cover pairs, the grid of covers
 
     def __init__(self, covers: Ellipses, tol: float, dense_limit: int, kdtree, rho: np.ndarray):
-        import shapely
-
         self.covers, self.tol, self.dense_limit = covers, tol, dense_limit
         self.kdtree, self.rho = kdtree, rho
         self.check = None  # the deadline, set by the search
         self.rho_max = float(rho.max()) if len(rho) else 0.0
-        self.tree = None
+        self.indexed = len(covers) > dense_limit  # below: every segment against every cover
         self.grid = None  # a _CoverGrid, built on first need
-        if len(covers) > dense_limit:
-            b = covers.bounding_boxes()
-            self.tree = shapely.STRtree(shapely.box(b[:, 0], b[:, 1], b[:, 2], b[:, 3]))
 
     CHUNK = 256  # segments per batch: the deadline is checked between batches
 
@@ -1216,7 +1211,7 @@ class _SegmentTest:
                     self.check("segment tests")
                 out[s:s + self.CHUNK] = self.free(p0[s:s + self.CHUNK], p1[s:s + self.CHUNK])
             return out
-        if self.tree is None or len(p0) == 0:
+        if not self.indexed or len(p0) == 0:
             return segments_free(p0, p1, self.covers, self.tol, self.dense_limit)
         lo = np.minimum(p0.min(axis=0), p1.min(axis=0))
         hi = np.maximum(p0.max(axis=0), p1.max(axis=0))

@@ -8,6 +8,11 @@ exact check itself would be the slowest planner at 10^4). The world is a strip 4
 ``4 n`` long (at least 40), so obstacles keep their size (the generator scales them with the
 shorter side) and their density stays that of a sparse field (one per 160 square units) while
 their number grows; start and goal sit at the strip's two ends, so a route is about 4 n long.
+In a strip the exact planner's A* must open nearly every cover (the route runs past all of
+them), its worst case; ``optimal_square`` runs the same search on squares of the same density
+(side sqrt(160 n), the random kind's obstacles at the same size, start and goal at the middles of
+two opposite sides), where a route is about sqrt(160 n) long and the search opens only the covers
+near it.
 
 Each run goes through the harness's local executor (a hard time limit per run, CPU time around
 ``plan()`` only). Three costs are fitted, as log-log least-squares slopes over n >= 100:
@@ -47,21 +52,25 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bench import geometry
-from bench.generate import generate_world
+from bench.generate import CLEARANCE_RADII, COMMON, EDGE_MARGIN, _random_ellipses, generate_world
 from bench.harness import LocalExecutor, Task, time_limit_for
 from bench.registry import Registry
 from bench.world import parse_world, world_to_dict
 
-PLANNERS = ("dummy_target", "potential_field", "tangent_bug", "optimal", "optimal_full_graph", "ompl_rrtstar",
-            "ompl_prm", "ompl_rrtstar_dubins")
+PLANNERS = ("dummy_target", "potential_field", "tangent_bug", "optimal", "optimal_full_graph", "optimal_square",
+            "ompl_rrtstar", "ompl_prm", "ompl_rrtstar_dubins")
 SIZES = (10, 100, 1000, 10000)
 OPTIMAL_SIZES = (10, 30, 100, 300, 1000, 3000, 10000)
-# label -> (registered planner, parameter overrides): the two searches of the exact planner
-VARIANTS = {"optimal": ("optimal", {"search": "lazy_astar"}),
-            "optimal_full_graph": ("optimal", {"search": "full_graph"})}
+# label -> (registered planner, parameter overrides, world family): the two searches of the exact
+# planner on the strips, and the lazy one on squares of the same density
+VARIANTS = {"optimal": ("optimal", {"search": "lazy_astar"}, "strip"),
+            "optimal_full_graph": ("optimal", {"search": "full_graph"}, "strip"),
+            "optimal_square": ("optimal", {"search": "lazy_astar"}, "square")}
 RUNS_TO_BUDGET = ("ompl_rrtstar", "ompl_prm", "ompl_rrtstar_dubins")
 HEIGHT = 40.0
 LENGTH_PER_OBSTACLE = 4.0
+AREA_PER_OBSTACLE = HEIGHT * LENGTH_PER_OBSTACLE  # the strips' density, kept by the squares
+ROBOT_RADIUS, SAFETY = COMMON["robot_radius"], COMMON["safety"]  # the generator's defaults
 SEED = 1
 # What one step of each planner is, from its trace: its cost per step is CPU / steps.
 STEP_KEYS = {"dummy_target": "sim_time", "potential_field": "field_evaluations",
@@ -69,11 +78,32 @@ STEP_KEYS = {"dummy_target": "sim_time", "potential_field": "field_evaluations",
              "ompl_rrtstar_dubins": "motion_checks"}
 
 
-def make_world(n: int):
-    size = (max(HEIGHT, LENGTH_PER_OBSTACLE * n), HEIGHT)
-    g = generate_world("random", SEED, 0, checker=None, obstacles=n, size=size)
-    doc = dict(g.doc, name=f"random_n{n}")
-    return parse_world(doc, f"<scaling n={n}>")
+def make_world(n: int, family: str = "strip"):
+    """The scaling world of ``n`` obstacles: a 40-high strip (``strip``) or a square (``square``), both
+    of one obstacle per AREA_PER_OBSTACLE square units, with the random kind's obstacles at the scale
+    of its 40-high default."""
+    if family == "strip":
+        size = (max(HEIGHT, LENGTH_PER_OBSTACLE * n), HEIGHT)
+        g = generate_world("random", SEED, 0, checker=None, obstacles=n, size=size)
+        doc = dict(g.doc, name=f"random_n{n}")
+        return parse_world(doc, f"<scaling n={n}>")
+    if family != "square":
+        raise ValueError(f"unknown world family {family!r}")
+    # The generator scales its obstacles with the world's shorter side, which would keep their
+    # number per area but not their size; so the square's obstacles are drawn here with the random
+    # kind's own sampler at scale 1 (semi-major 0.5-2.5, minor/major 0.2-1, uniform rotation).
+    side = max(HEIGHT, math.sqrt(AREA_PER_OBSTACLE * n))
+    rng = np.random.default_rng([SEED, n])
+    start, goal = (EDGE_MARGIN, side / 2), (side - EDGE_MARGIN, side / 2)
+    bodies = _random_ellipses(rng, n, (0.0, 0.0, side, side), (0.5, 2.5), (0.2, 1.0), [start, goal],
+                              SAFETY, CLEARANCE_RADII * ROBOT_RADIUS)
+    doc = {"format": "navbench-world/1", "name": f"random_square_n{n}",
+           "description": f"{n} random ellipses on a {side:.1f} square (tools/scaling.py, family square, seed {SEED})",
+           "bounds": [0.0, 0.0, side, side], "start": [start[0], start[1], 0.0], "goal": list(goal),
+           "goal_radius": COMMON["goal_radius"], "robot_radius": ROBOT_RADIUS, "safety": SAFETY,
+           "obstacles": [{"id": f"o{k}", "ellipse": {"center": [b[0], b[1]], "semi_axes": [b[2], b[3]], "angle": b[4]}}
+                         for k, b in enumerate(bodies)]}
+    return parse_world(doc, f"<scaling square n={n}>")
 
 
 def slope(ns, ys) -> float | None:
@@ -109,20 +139,24 @@ def main(argv: list[str] | None = None) -> int:
             return [n for n in args.optimal_sizes if n <= args.full_graph_max]
         return args.optimal_sizes if p in VARIANTS else args.sizes
 
+    def family_of(p):
+        return VARIANTS[p][2] if p in VARIANTS else "strip"
+
     all_sizes = sorted({n for p in args.planners for n in sizes_of(p)})
-    for n in all_sizes:
+    for fam, n in sorted({(family_of(p), n) for p in args.planners for n in sizes_of(p)}):
         t0 = time.perf_counter()
-        worlds[n] = make_world(n)
-        print(f"world n={n}: {worlds[n].bounds[2]:g} x {worlds[n].bounds[3]:g}, "
+        worlds[fam, n] = make_world(n, fam)
+        w = worlds[fam, n]
+        print(f"world {fam} n={n}: {w.bounds[2]:g} x {w.bounds[3]:g}, "
               f"generated in {time.perf_counter() - t0:.2f} s", file=sys.stderr)
     tasks, meta = [], {}
     # the largest worlds first, so that the long runs overlap instead of ending the script
     for n in sorted(all_sizes, reverse=True):
-        w = worlds[n]
         for p in args.planners:
             if n not in sizes_of(p):
                 continue
-            name, overrides = VARIANTS.get(p, (p, None))
+            w = worlds[family_of(p), n]
+            name, overrides, _ = VARIANTS.get(p, (p, None, None))
             budget, limit = ((args.optimal_budget, args.optimal_time_limit) if p in VARIANTS
                              else (args.budget, args.time_limit))
             t = Task(len(tasks), w.content_hash, w.source, name, registry.params(name, w, overrides), 1, budget,
@@ -176,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
                      "timed_out_at": ", ".join(timed_out),
                      "note": (f"runs to its whole budget ({args.budget:g} s): CPU per run is the budget, "
                               "not a cost growing with n" if to_budget else
-                              f"exact; search={VARIANTS[p][1]['search']}, budget {args.optimal_budget:g} s"
+                              f"exact; search={VARIANTS[p][1]['search']} on {VARIANTS[p][2]}s, budget {args.optimal_budget:g} s"
                               if p in VARIANTS else "")})
     with open(out / "exponents.csv", "w", newline="") as f:
         wr = csv.DictWriter(f, ["planner", "cpu_exponent", "per_unit_exponent", "per_step_exponent", "timed_out_at",
@@ -230,7 +264,7 @@ def plot(rows, exps, out: Path, args) -> None:
     for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
-    fig.suptitle(f"random worlds 40 x 4n, seed {SEED}; budget {args.budget:g} s, limit {args.time_limit:g} s "
+    fig.suptitle(f"random worlds 40 x 4n (optimal_square: squares of the same density), seed {SEED}; budget {args.budget:g} s, limit {args.time_limit:g} s "
                  f"(optimal: {args.optimal_budget:g} s, {args.optimal_time_limit:g} s; x = timed out); "
                  "exponents fitted over n >= 100", fontsize=9)
     fig.tight_layout()
