@@ -1270,13 +1270,17 @@ class _LazyGraph:
 
     def __init__(self, world: World, samples: int, tol: float, dense_limit: int, check=None):
         self.world, self.samples, self.tol = world, samples, tol
+        self.goal = np.asarray(world.goal, dtype=float)
+        self.goal_radius = float(world.goal_radius)
         self.check = check if check is not None else (lambda stage="": None)
         self.covers = world.covers
         n = len(self.covers)
         self.sight = _Sight(world, tol, samples)
         self.seg = _SegmentTest(self.covers, tol, dense_limit, self.sight.tree, self.sight.rho)
         self.boxes = self.covers.bounding_boxes() if n else np.zeros((0, 4))
-        self.pos: list[np.ndarray] = []
+        self.pos_chunks: list[np.ndarray] = []  # node positions, in the batches they were added in
+        self.n_nodes = 0
+        self.h: list[float] = []  # A*'s heuristic per node: the straight distance to the goal disk
         self.cov: list[int] = []
         self.phi: list[float] = []
         self.adj: list[list] = []
@@ -1291,15 +1295,18 @@ class _LazyGraph:
         pts = np.asarray(pts, dtype=float).reshape(-1, 2)
         cover = np.broadcast_to(np.asarray(cover, dtype=int), (len(pts),))
         phi = np.mod(np.broadcast_to(np.asarray(phi, dtype=float), (len(pts),)), 2.0 * np.pi)
-        first = len(self.pos)
-        for p, c, f in zip(pts, cover.tolist(), phi.tolist()):
-            self.pos.append(p)
-            self.cov.append(c)
-            self.phi.append(f)
-            self.adj.append([])
+        first, k = self.n_nodes, len(pts)
+        self.n_nodes += k
+        self.pos_chunks.append(pts)
+        d = np.hypot(pts[:, 0] - self.goal[0], pts[:, 1] - self.goal[1]) - self.goal_radius
+        self.h.extend(np.maximum(d, 0.0).tolist())
+        self.cov.extend(cover.tolist())
+        self.phi.extend(phi.tolist())
+        self.adj.extend([] for _ in range(k))
+        for u, c in enumerate(cover.tolist(), start=first):
             if c >= 0:
-                self.on_cover.setdefault(c, []).append(len(self.pos) - 1)
-        return np.arange(first, len(self.pos))
+                self.on_cover.setdefault(c, []).append(u)
+        return np.arange(first, first + k)
 
     def add_edges(self, u, v, w, kind, cover=None, phi_u=None, dphi=None, both=True) -> None:
         u, v, w = np.asarray(u, int), np.asarray(v, int), np.asarray(w, float)
@@ -1385,7 +1392,8 @@ class _LazyGraph:
     def graph(self) -> TangentGraph:
         cat = [np.concatenate(x) if x else np.zeros(0) for x in self.edges]
         edges = tuple(col.astype(int) if k in (0, 1, 3, 4) else col.astype(float) for k, col in enumerate(cat))
-        return TangentGraph(np.asarray(self.pos).reshape(-1, 2), np.asarray(self.cov, dtype=int),
+        pos = np.concatenate(self.pos_chunks) if self.pos_chunks else np.zeros((0, 2))
+        return TangentGraph(pos, np.asarray(self.cov, dtype=int),
                             np.asarray(self.phi, dtype=float), edges)
 
 
@@ -1489,9 +1497,7 @@ def lazy_shortest_path(world: World, samples: int = 32, tol: float | None = None
     sink = np.concatenate(sinks) if sinks else np.zeros(0, dtype=int)
     G.add_edges(sink, np.full(len(sink), 2), np.zeros(len(sink)), SINK, both=False)
 
-    def h(u: int) -> float:
-        p = G.pos[u]
-        return max(0.0, math.hypot(p[0] - g[0], p[1] - g[1]) - r)
+    h = G.h.__getitem__  # the straight distance to the goal disk, computed as each node is added
 
     dist: dict[int, float] = {0: 0.0}
     pred: dict[int, tuple[int, int, bool]] = {}

@@ -82,16 +82,18 @@ def _planner(search: str):
 
 
 _SLOW = pytest.mark.slow
-GROWTH = [pytest.param(s, n, marks=[_SLOW] if n >= 100 else [])
+GROWTH = [pytest.param(s, n, "strip", marks=[_SLOW] if n >= 100 else [])
           for n in (25, 100, 300, 1000) for s in ("main", "full_graph", "lazy_astar")
           if not (n >= 1000 and s != "lazy_astar")]  # the whole graph at 1,000 covers: tools/scaling.py
+# squares of the same density (tools/scaling.py's optimal_square): the route passes only some covers
+GROWTH += [pytest.param("lazy_astar", n, "square", marks=[_SLOW]) for n in (1000, 3000)]
 
 
-@pytest.mark.parametrize("search, n", GROWTH)
-def test_bench_optimal_growth(benchmark, search, n):
+@pytest.mark.parametrize("search, n, family", GROWTH)
+def test_bench_optimal_growth(benchmark, search, n, family):
     from scaling import make_world
 
-    world = make_world(n)
+    world = make_world(n, family)
     planner = _planner(search)
     res = benchmark.pedantic(planner.plan, args=(world, 0, 600.0), rounds=3 if n >= 300 else 5, iterations=1)
     assert res.status == "success"
@@ -101,4 +103,5 @@ def test_bench_optimal_growth(benchmark, search, n):
         lazy = OptimalPlanner(search="lazy_astar").plan(world, 0, 600.0)
         assert lazy.trace["optimal_length"] == pytest.approx(res.trace["optimal_length"], rel=1e-9)
     benchmark.extra_info["covers"] = n
+    benchmark.extra_info["family"] = family
     benchmark.extra_info["optimal_length"] = res.trace["optimal_length"]
