@@ -495,7 +495,7 @@ class OptimalPlanner:
                                   "(bitangents + elliptic arcs), lazy A* or Dijkstra")
     stochastic: ClassVar[bool] = False
     complete: ClassVar[bool] = True  # exact: its no_solution proves the goal unreachable
-    version: ClassVar[str] = "2.0"
+    version: ClassVar[str] = "2.1"
     # Prove unreachability with bench.freespace before building the graph; False only to compare
     # the search's own answer with the proof (tests/test_freespace.py).
     prove_unreachable: ClassVar[bool] = True
@@ -547,17 +547,23 @@ class OptimalPlanner:
                               {"optimal_length": 0.0, "length_to_goal_point": math.dist(start, goal),
                                "nodes": 0, "edges": 0, "goal_disk_free": True},
                               "the start is within goal_radius of the goal")
-        # Unreachable goals are proved from the free space's components before any graph (issue 17).
+        n = len(world.covers)
+        # Unreachable goals are proved from the free space's components before any graph (issue 17);
+        # the proof stops undecided at the budget's end, and the plan with it.
         if self.prove_unreachable:
             from bench import freespace  # shapely, imported when a plan needs it
 
-            proof = freespace.prove(world, tol, only_unreachable=True)
+            proof = freespace.prove(world, tol, only_unreachable=True, deadline=t0 + float(budget))
             if proof.reachable is False:
                 return PlanResult(start[None, :].copy(), "no_solution", time.perf_counter() - t0,
                                   {"optimal_length": None, "length_to_goal_point": None,
                                    "proof": proof.by, "proof_rounds": proof.rounds},
                                   f"the goal is not reachable: {proof.message}", proved=True)
-        n = len(world.covers)
+            if proof.by == "deadline":
+                return PlanResult(start[None, :].copy(), "timeout", time.perf_counter() - t0,
+                                  {"optimal_length": None, "stage": "unreachability proof"},
+                                  f"budget {budget:g} s spent in the unreachability proof of {n} covers "
+                                  f"({proof.message})")
         check = deadline_check(t0 + float(budget))
         stats: dict[str, Any] = {}
         search = p["search"]

@@ -455,6 +455,26 @@ def test_optimal_returns_timeout_within_its_budget():
     assert res.trace["optimal_length"] is None
 
 
+def test_optimal_stops_in_the_unreachability_proof_at_its_budget(monkeypatch):
+    """The proof before the search gets the plan's deadline: out of budget there, the plan is a
+    timeout naming the proof (not no_solution, and no search afterwards)."""
+    import time as time_mod
+
+    from bench import freespace
+
+    w = load_world(CLASSIC / "enclosed_goal.json")
+    assert plan(w).status == "no_solution"  # proved, with time
+    clock = iter(np.arange(0.0, 1e6, 1.0))  # every reading one second later
+    monkeypatch.setattr(time_mod, "perf_counter", lambda: float(next(clock)))
+    seen = []
+    real = freespace.prove
+    monkeypatch.setattr(freespace, "prove", lambda *a, **k: seen.append(k.get("deadline")) or real(*a, **k))
+    res = OptimalPlanner().plan(w, seed=0, budget=0.5)
+    assert seen and seen[0] is not None and math.isfinite(seen[0])
+    assert res.status == "timeout" and res.trace["stage"] == "unreachability proof"
+    assert "budget 0.5 s spent in the unreachability proof" in res.message and "undecided" in res.message
+
+
 def test_optimal_refuses_worlds_whose_graph_cannot_fit():
     """The full graph (search=full_graph) refuses up front; the lazy search needs no such limit."""
     assert OptimalPlanner().plan(parse_world(_random_circles(1200)), seed=1, budget=0.2).status == "timeout"
