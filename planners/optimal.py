@@ -625,6 +625,7 @@ class OptimalPlanner:
 
     def _polyline(self, world, graph, seq, lookup, arc_tol) -> np.ndarray:
         pieces = [graph.pos[seq[0]][None, :]]
+        boxes = None
         for a, b in itertools.pairwise(seq):
             e, rev = lookup[(a, b)]
             if graph.kind[e] == SEGMENT:
@@ -637,21 +638,34 @@ class OptimalPlanner:
             ell = world.covers.take(i)
             exact = float(graph.w[e])
             poly = _discretise_arc(ell, phi0, dphi, arc_tol, exact)
-            poly = _clear_arc(world, i, ell, phi0, dphi, poly, arc_tol, exact)
+            if boxes is None:
+                boxes = world.covers.bounding_boxes()
+            poly = _clear_arc(world, i, ell, phi0, dphi, poly, arc_tol, exact, boxes)
             poly[0], poly[-1] = graph.pos[a], graph.pos[b]
             pieces.append(poly[1:])
         return np.concatenate(pieces)
 
 
-def _clear_arc(world, i, ell, phi0, dphi, poly, arc_tol, exact):
+def _clear_arc(world, i, ell, phi0, dphi, poly, arc_tol, exact, boxes=None):
     """The tangent chords stand off the arc by about b (turn/2)^2 / 2; where that meets another cover
-    or a wall within the harness's collision tolerance, refine until it does not."""
-    others = world.covers.take(np.delete(np.arange(len(world.covers)), i)) if len(world.covers) > 1 else None
+    or a wall within the harness's collision tolerance, refine until it does not.
+
+    Only the other covers whose bounding boxes (``boxes``: world.covers.bounding_boxes()) meet the
+    polyline's, grown by the tolerance, can be met: they alone are tested (testing all covers for
+    every arc made drawing the path O(arcs x covers): a quarter of the plan at 10^4 covers)."""
+    if boxes is None:
+        boxes = world.covers.bounding_boxes()
+    pad = 0.5 * collision_tol(world)
     tol = arc_tol
     for _ in range(12):
-        ok = geometry.polyline_in_bounds(poly, world.bounds, tol=0.5 * collision_tol(world))
-        if ok and others is not None:
-            ok = geometry.first_collision(poly, others, tol=0.5 * collision_tol(world)) is None
+        ok = geometry.polyline_in_bounds(poly, world.bounds, tol=pad)
+        if ok and len(world.covers) > 1:
+            lo, hi = poly.min(axis=0) - pad, poly.max(axis=0) + pad
+            near = np.nonzero((boxes[:, 0] <= hi[0]) & (boxes[:, 2] >= lo[0]) & (boxes[:, 1] <= hi[1])
+                              & (boxes[:, 3] >= lo[1]))[0]
+            near = near[near != i]
+            if len(near):
+                ok = geometry.first_collision(poly, world.covers.take(near), tol=pad) is None
         if ok:
             return poly
         tol /= 4.0

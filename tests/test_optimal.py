@@ -841,3 +841,30 @@ def test_sight_bound_keeps_a_cover_whose_tangent_grazes_a_blocker_within_the_tol
     free = G.free_segments(np.array([[0.0, 1.0], [0.0, -1.0]]), np.array([[20.0, 1.0], [20.0, -1.0]]))
     assert free.tolist() == [True, False]  # the segment test: y = 1 free, y = -1 blocked by m
     _same_answer(w)
+
+
+@pytest.mark.parametrize("name", ["model4", "classic/u_trap", "classic/overlapping_cluster"])
+def test_drawn_arcs_tested_against_nearby_covers_only_are_the_same_paths(name, monkeypatch):
+    """_clear_arc tests a refined arc only against the covers whose boxes meet its own; the path must
+    be bit for bit the one of the test against every other cover (the method before issue 17)."""
+    import planners.optimal as optimal_mod
+
+    def against_all(world, i, ell, phi0, dphi, poly, arc_tol, exact, boxes=None):
+        others = world.covers.take(np.delete(np.arange(len(world.covers)), i)) if len(world.covers) > 1 else None
+        tol = arc_tol
+        for _ in range(12):
+            ok = geometry.polyline_in_bounds(poly, world.bounds, tol=0.5 * optimal_mod.collision_tol(world))
+            if ok and others is not None:
+                ok = geometry.first_collision(poly, others, tol=0.5 * optimal_mod.collision_tol(world)) is None
+            if ok:
+                return poly
+            tol /= 4.0
+            poly = optimal_mod._discretise_arc(ell, phi0, dphi, tol, exact)
+        return poly
+
+    w = load_world(ROOT / "worlds" / f"{name}.json")
+    new = plan(w)
+    monkeypatch.setattr(optimal_mod, "_clear_arc", against_all)
+    old = plan(w)
+    assert new.status == old.status == "success"
+    assert len(new.path) > 3 and np.array_equal(new.path, old.path)
