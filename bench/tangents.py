@@ -27,6 +27,7 @@ grid points) and refined by bisection to machine precision.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -85,14 +86,6 @@ def support_anomaly(e: Ellipses, alpha) -> np.ndarray:
     return np.arctan2(b * np.sin(psi), a * np.cos(psi))
 
 
-def _point(e: Ellipses, phi: np.ndarray) -> np.ndarray:
-    """Paired boundary points: ellipse k at anomaly phi[k]: (k, 2)."""
-    cx, cy, a, b, th = _parts(e)
-    lx, ly = a * np.cos(phi), b * np.sin(phi)
-    c, s = np.cos(th), np.sin(th)
-    return np.stack([cx + lx * c - ly * s, cy + lx * s + ly * c], axis=-1)
-
-
 @dataclass(frozen=True)
 class Bitangents:
     """Common tangent lines of paired ellipses, one row per line.
@@ -115,7 +108,7 @@ class Bitangents:
 
 
 def _params(e: Ellipses, rows=None) -> tuple[np.ndarray, ...]:
-    """(cx, cy, a, b, theta) of each ellipse (optionally of rows ``rows``), for the hot loops."""
+    """(cx, cy, a, b, theta) of each ellipse (optionally of rows ``rows``), for :func:`_h`."""
     p = _parts(e)
     return p if rows is None else tuple(v[rows] for v in p)
 
@@ -136,59 +129,126 @@ def _h(p, alpha, deriv=False):
     return h, -cx * sa + cy * ca + (b * b - a * a) * sp * cp / r
 
 
-def _f(kind: int, p1, p2, alpha: np.ndarray, deriv=False):
-    """The bitangent function: h1 - h2 (outer) or h1(alpha) + h2(alpha + pi) (inner)."""
-    if kind == OUTER:
-        if not deriv:
-            return _h(p1, alpha) - _h(p2, alpha)
-        h1, d1 = _h(p1, alpha, True)
-        h2, d2 = _h(p2, alpha, True)
-        return h1 - h2, d1 - d2
+# Both bitangent functions of a pair from one evaluation.
+#
+# With n = (cos alpha, sin alpha) and psi = alpha - theta, h(alpha) = c . n + r(alpha), r = |(U, V)|,
+# U = a cos psi, V = b sin psi. Under alpha -> alpha + pi both n and (cos psi, sin psi) change sign,
+# so r does not and h(alpha + pi) = -c . n + r(alpha). Hence, with D = (c1 - c2) . n,
+#     outer: h1(alpha) - h2(alpha)      = D + r1 - r2,
+#     inner: h1(alpha) + h2(alpha + pi) = D + r1 + r2,
+# that is f = D + r1 + s r2 with s = -1 (outer) or +1 (inner), and one evaluation of D, r1, r2
+# serves both kinds. By the angle-addition formulas
+#     a cos psi = (a cos theta) cos alpha + (a sin theta) sin alpha,
+#     b sin psi = (-b sin theta) cos alpha + (b cos theta) sin alpha,
+# U, V and D are linear forms in (cos alpha, sin alpha): the five of a pair (U1, U2, V1, V2, D) are a
+# (5, 2) coefficient block, so on the fixed grid they are one matrix product and at any other angle
+# they take one cos and one sin for all five. The derivative of P cos alpha + Q sin alpha is
+# Q cos alpha - P sin alpha, and r' = (U U' + V V') / r.
+
+_SIGN = np.array([-1.0, 1.0])  # s of OUTER and INNER in f = D + r1 + s r2
+
+
+def _forms(e1: Ellipses, e2: Ellipses) -> np.ndarray:
+    """Coefficients (P, Q) of cos alpha and sin alpha in U1, U2, V1, V2 and D, per pair: (5, k, 2)."""
+    C = np.empty((5, len(e1), 2))
+    for j, e in enumerate((e1, e2)):
+        a, b = e.semi_axes[:, 0], e.semi_axes[:, 1]
+        c, s = e.cos, e.sin
+        C[j, :, 0] = a * c
+        C[j, :, 1] = a * s
+        C[2 + j, :, 0] = -b * s
+        C[2 + j, :, 1] = b * c
+    C[4] = e1.centers - e2.centers
+    return C
+
+
+@functools.lru_cache(maxsize=8)
+def _grid(samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """The grid of normal angles and its (cos, sin): (samples,), (2, samples); read-only, cached."""
+    grid = np.linspace(0.0, 2.0 * np.pi, samples, endpoint=False)
+    cs = np.stack([np.cos(grid), np.sin(grid)])
+    grid.setflags(write=False)
+    cs.setflags(write=False)
+    return grid, cs
+
+
+def _grid_values(C: np.ndarray, samples: int) -> tuple[np.ndarray, float, np.ndarray]:
+    """Both bitangent functions of every pair on the grid: (grid, step, F), F (2, k, samples) with
+    the outer function in F[0] and the inner one in F[1]."""
+    grid, cs = _grid(samples)
+    k = C.shape[1]
+    L = (C.reshape(5 * k, 2) @ cs).reshape(5, k, samples)
+    r = np.hypot(L[0:2], L[2:4])
+    d = L[4] + r[0]
+    F = np.empty((2, k, samples))
+    np.subtract(d, r[1], out=F[0])
+    np.add(d, r[1], out=F[1])
+    return grid, grid[1] - grid[0], F
+
+
+def _values(P: np.ndarray, Q: np.ndarray, s: np.ndarray, x: np.ndarray, deriv: bool = False):
+    """f = D + r1 + s r2 at angles x (m,), for rows with form coefficients P, Q (5, m) and signs s
+    (m,); with deriv, (f, f')."""
+    ca, sa = np.cos(x), np.sin(x)
+    L = P * ca + Q * sa
+    r = np.hypot(L[:2], L[2:4])
+    f = L[4] + r[0] + s * r[1]
     if not deriv:
-        return _h(p1, alpha) + _h(p2, alpha + np.pi)
-    h1, d1 = _h(p1, alpha, True)
-    h2, d2 = _h(p2, alpha + np.pi, True)
-    return h1 + h2, d1 + d2
+        return f
+    Ld = Q * ca - P * sa
+    dr = (L[:2] * Ld[:2] + L[2:4] * Ld[2:4]) / r
+    return f, Ld[4] + dr[0] + s * dr[1]
 
 
-def _refine(kind, p1, p2, lo, hi, iters=60):
-    """Safeguarded Newton (bisection whenever a Newton step leaves the bracket) on paired brackets
-    [lo, hi] holding a sign change of f: (k,)."""
-    flo = _f(kind, p1, p2, lo)
+def _refine(P, Q, s, lo, hi, up, iters=60):
+    """Safeguarded Newton (bisection whenever a Newton step leaves the bracket) on brackets [lo, hi]
+    holding a sign change of f, ``up`` = (f(lo) >= 0): (m,).
+
+    ``up`` stays true of the moving lo, which only ever moves to a point where f has lo's sign. A
+    row leaves the working arrays at its last step, so its answer does not depend on the other rows
+    and the late iterations run on the stragglers only.
+    """
     x = 0.5 * (lo + hi)
-    for _ in range(iters):
-        fx, dfx = _f(kind, p1, p2, x, deriv=True)
-        left = (fx >= 0) != (flo >= 0)  # the root is in [lo, x]
-        hi = np.where(left, x, hi)
-        lo = np.where(left, lo, x)
-        flo = np.where(left, flo, fx)
-        with np.errstate(divide="ignore", invalid="ignore"):
+    out = np.empty_like(x)
+    live = np.arange(len(x))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for _ in range(iters):
+            if not len(live):
+                return out
+            fx, dfx = _values(P, Q, s, x, deriv=True)
+            left = (fx >= 0) != up  # the root is in [lo, x]
+            hi = np.where(left, x, hi)
+            lo = np.where(left, lo, x)
             newton = x - fx / dfx
-        ok = np.isfinite(newton) & (newton >= lo) & (newton <= hi)
-        x_new = np.where(fx == 0, x, np.where(ok, newton, 0.5 * (lo + hi)))
-        # Quadratic convergence: once a step is this small the next would be below rounding.
-        done = np.abs(x_new - x) <= 1e-11 * np.maximum(1.0, np.abs(x))
-        x = x_new
-        if np.all(done):
-            break
-    return x
+            ok = (newton >= lo) & (newton <= hi)  # False for a nan or infinite step too
+            x_new = np.where(fx == 0, x, np.where(ok, newton, 0.5 * (lo + hi)))
+            # Quadratic convergence: once a step is this small the next would be below rounding.
+            done = np.abs(x_new - x) <= 1e-11 * np.maximum(1.0, np.abs(x))
+            x = x_new
+            if done.any():
+                out[live[done]] = x[done]
+                keep = ~done
+                live, x, lo, hi, up, s = live[keep], x[keep], lo[keep], hi[keep], up[keep], s[keep]
+                P, Q = P[:, keep], Q[:, keep]
+    out[live] = x
+    return out
 
 
-def _dip_brackets(kind, p1, p2, lo, hi, s, iters=36):
-    """Golden-section minimum of s f on [lo, hi] (paired); where it falls below 0 there are two
+def _dip_brackets(P, Q, s, lo, hi, sgn, iters=36):
+    """Golden-section minimum of sgn f on [lo, hi] (paired); where it falls below 0 there are two
     roots between grid points that the grid's signs did not show. Returns (xmin, dips)."""
     g = (np.sqrt(5.0) - 1.0) / 2.0
     x1 = hi - g * (hi - lo)
     x2 = lo + g * (hi - lo)
-    f1 = s * _f(kind, p1, p2, x1)
-    f2 = s * _f(kind, p1, p2, x2)
+    f1 = sgn * _values(P, Q, s, x1)
+    f2 = sgn * _values(P, Q, s, x2)
     for _ in range(iters):
         left = f1 < f2
         # Keep [lo, x2] when f1 < f2 (new inner point left of x1), else [x1, hi].
         hi = np.where(left, x2, hi)
         lo = np.where(left, lo, x1)
         xn = np.where(left, hi - g * (hi - lo), lo + g * (hi - lo))
-        fn = s * _f(kind, p1, p2, xn)
+        fn = sgn * _values(P, Q, s, xn)
         x1, x2, f1, f2 = (np.where(left, xn, x2), np.where(left, x1, xn),
                           np.where(left, fn, f2), np.where(left, f1, fn))
         if np.all(np.minimum(f1, f2) < 0):
@@ -198,45 +258,29 @@ def _dip_brackets(kind, p1, p2, lo, hi, s, iters=36):
     return xm, fm < 0
 
 
-def _roots(kind: int, e1: Ellipses, e2: Ellipses, samples: int):
-    """All roots alpha in [0, 2 pi) of the bitangent function, per pair: (pair index, alpha)."""
-    k = len(e1)
-    p1, p2 = _params(e1), _params(e2)
-    grid = np.linspace(0.0, 2.0 * np.pi, samples, endpoint=False)
-    step = grid[1] - grid[0]
-    f = _f(kind, p1, p2, np.broadcast_to(grid, (k, samples)))
-    # A pair whose function vanishes everywhere (identical ellipses) has no isolated roots.
-    scale = np.max(np.abs(f), axis=1)
-    amax1, amin1 = e1.semi_axes.max(axis=1), e1.semi_axes.min(axis=1)
-    amax2, amin2 = e2.semi_axes.max(axis=1), e2.semi_axes.min(axis=1)
-    degenerate = scale <= 1e-12 * np.maximum(amax1, amax2)
-    pos = f >= 0
-    nxt = np.roll(pos, -1, axis=1)
-    rows, cols = np.nonzero((pos != nxt) & ~degenerate[:, None])
-    lo = grid[cols]
-    hi = lo + step
-    # An interval whose end values share a sign may still hold two roots. Since h'' + h is the
-    # radius of curvature rho, |f''| <= rho1 + rho2 + |f| <= M below, and f departs from its
-    # linear interpolant by at most M step^2 / 8 inside an interval: only intervals whose smaller
-    # end value is within that of zero need a (golden-section) search for a dip through zero.
-    af = np.abs(f)
-    M = (amax1**2 / amin1 + amax2**2 / amin2 + amax1 + amax2
-         + np.hypot(e1.centers[:, 0] - e2.centers[:, 0], e1.centers[:, 1] - e2.centers[:, 1]))
-    near0 = np.minimum(af, np.roll(af, -1, axis=1)) <= (M * step * step / 8.0)[:, None]
-    drow, dcol = np.nonzero(near0 & (pos == nxt) & ~degenerate[:, None])
-    if len(drow):
-        s = np.where(pos[drow, dcol], 1.0, -1.0)
-        q1, q2 = tuple(v[drow] for v in p1), tuple(v[drow] for v in p2)
-        xm, dips = _dip_brackets(kind, q1, q2, grid[dcol], grid[dcol] + step, s)
-        if dips.any():
-            r, c, x = drow[dips], dcol[dips], xm[dips]
-            rows = np.concatenate([rows, r, r])
-            lo = np.concatenate([lo, grid[c], x])
-            hi = np.concatenate([hi, x, grid[c] + step])
-    if len(rows) == 0:
-        return np.zeros(0, dtype=int), np.zeros(0)
-    alpha = _refine(kind, tuple(v[rows] for v in p1), tuple(v[rows] for v in p2), lo, hi)
-    return rows, np.mod(alpha, 2.0 * np.pi)
+def _lines(e1: Ellipses, e2: Ellipses, C: np.ndarray, kind, rows, lo, hi, up) -> Bitangents:
+    """The common tangents of the brackets (pair ``rows``, ``kind``, [lo, hi], sign of f(lo)).
+
+    At the root the support point of ellipse k for its normal has, in the local frame, the
+    coordinates (a^2 cos psi, b^2 sin psi) / r = (a U, b V) / r, so its anomaly phi is atan2(V, U)
+    (cos phi = U / r, sin phi = V / r). On an inner line ellipse 2's normal is -n: its U2, V2 change
+    sign.
+    """
+    Cr = C[:, rows]
+    P, Q = np.ascontiguousarray(Cr[..., 0]), np.ascontiguousarray(Cr[..., 1])
+    s = _SIGN[kind]
+    alpha = np.mod(_refine(P, Q, s, lo, hi, up), 2.0 * np.pi)
+    L = P[:4] * np.cos(alpha) + Q[:4] * np.sin(alpha)
+    U, V = L[:2], L[2:4]
+    U[1] *= -s
+    V[1] *= -s
+    r = np.hypot(U, V)
+    phi = np.arctan2(V, U)
+    # World point: c + R(theta) (a U, b V) / r; the columns of R(theta) scaled by a and b are the
+    # coefficients of U and V.
+    pts = [e.centers[rows] + (U[j][:, None] * Cr[j] + V[j][:, None] * Cr[2 + j]) / r[j][:, None]
+           for j, e in enumerate((e1, e2))]
+    return Bitangents(rows.astype(int), kind.astype(int), alpha, phi[0], phi[1], pts[0], pts[1])
 
 
 def bitangents(e1: Ellipses, e2: Ellipses, samples: int = 32) -> Bitangents:
@@ -250,17 +294,43 @@ def bitangents(e1: Ellipses, e2: Ellipses, samples: int = 32) -> Bitangents:
     """
     if len(e1) != len(e2):
         raise ValueError("bitangents takes paired ellipses of the same length")
-    out = []
-    for kind in (OUTER, INNER):
-        rows, alpha = _roots(kind, e1, e2, samples)
-        a1, a2 = e1.take(rows), e2.take(rows)
-        alpha2 = alpha if kind == OUTER else alpha + np.pi
-        phi1 = support_anomaly(a1, alpha)
-        phi2 = support_anomaly(a2, alpha2)
-        out.append((rows, np.full(len(rows), kind), alpha, phi1, phi2, _point(a1, phi1), _point(a2, phi2)))
-    cat = [np.concatenate([o[i] for o in out]) for i in range(7)]
-    return Bitangents(cat[0].astype(int), cat[1].astype(int), cat[2], cat[3], cat[4],
-                      cat[5].reshape(-1, 2), cat[6].reshape(-1, 2))
+    C = _forms(e1, e2)
+    grid, step, F = _grid_values(C, samples)
+    # A pair whose function vanishes everywhere (identical ellipses) has no isolated roots.
+    amax1, amin1 = e1.semi_axes.max(axis=1), e1.semi_axes.min(axis=1)
+    amax2, amin2 = e2.semi_axes.max(axis=1), e2.semi_axes.min(axis=1)
+    live = (np.max(np.abs(F), axis=2) > 1e-12 * np.maximum(amax1, amax2))[..., None]
+    pos = F >= 0
+    nxt = np.roll(pos, -1, axis=2)
+    kind, rows, cols = np.nonzero((pos != nxt) & live)
+    lo = grid[cols]
+    hi = lo + step
+    up = pos[kind, rows, cols]
+    # An interval whose end values share a sign may still hold two roots. Since h'' + h is the
+    # radius of curvature rho, |f''| <= rho1 + rho2 + |f| <= M below, and f departs from its
+    # linear interpolant by at most M step^2 / 8 inside an interval: only intervals whose smaller
+    # end value is within that of zero need a (golden-section) search for a dip through zero.
+    af = np.abs(F)
+    M = (amax1**2 / amin1 + amax2**2 / amin2 + amax1 + amax2
+         + np.hypot(e1.centers[:, 0] - e2.centers[:, 0], e1.centers[:, 1] - e2.centers[:, 1]))
+    near0 = np.minimum(af, np.roll(af, -1, axis=2)) <= (M * step * step / 8.0)[:, None]
+    dkind, drow, dcol = np.nonzero(near0 & (pos == nxt) & live)
+    if len(drow):
+        sgn = np.where(pos[dkind, drow, dcol], 1.0, -1.0)
+        Cd = C[:, drow]
+        xm, dips = _dip_brackets(Cd[..., 0], Cd[..., 1], _SIGN[dkind], grid[dcol], grid[dcol] + step, sgn)
+        if dips.any():
+            k, r, c, x, u = dkind[dips], drow[dips], dcol[dips], xm[dips], sgn[dips] > 0
+            # Two brackets each: [grid point, xm] and [xm, next grid point]; f(xm) has the sign
+            # opposite to the grid's.
+            kind = np.concatenate([kind, k, k])
+            rows = np.concatenate([rows, r, r])
+            lo = np.concatenate([lo, grid[c], x])
+            hi = np.concatenate([hi, x, grid[c] + step])
+            up = np.concatenate([up, u, ~u])
+            order = np.argsort(kind, kind="stable")  # outer lines first
+            kind, rows, lo, hi, up = kind[order], rows[order], lo[order], hi[order], up[order]
+    return _lines(e1, e2, C, kind, rows, lo, hi, up)
 
 
 def pairwise_bitangents(e: Ellipses, samples: int = 32, chunk: int = 4096, check=None):
@@ -478,24 +548,10 @@ def sign_change_bitangents(e1: Ellipses, e2: Ellipses, samples: int = 32) -> tup
     """
     if len(e1) != len(e2):
         raise ValueError("sign_change_bitangents takes paired ellipses of the same length")
-    k = len(e1)
-    grid = np.linspace(0.0, 2.0 * np.pi, samples, endpoint=False)
-    step = grid[1] - grid[0]
-    p1, p2 = _params(e1), _params(e2)
-    out, counts = [], []
-    for kind in (OUTER, INNER):
-        f = _f(kind, p1, p2, np.broadcast_to(grid, (k, samples)))
-        pos = f >= 0
-        rows, cols = np.nonzero(pos != np.roll(pos, -1, axis=1))
-        lo = grid[cols]
-        alpha = np.mod(_refine(kind, tuple(v[rows] for v in p1), tuple(v[rows] for v in p2), lo, lo + step),
-                       2.0 * np.pi) if len(rows) else np.zeros(0)
-        counts.append(np.bincount(rows, minlength=k))
-        a1, a2 = e1.take(rows), e2.take(rows)
-        phi1 = support_anomaly(a1, alpha)
-        phi2 = support_anomaly(a2, alpha if kind == OUTER else alpha + np.pi)
-        out.append((rows, np.full(len(rows), kind), alpha, phi1, phi2, _point(a1, phi1), _point(a2, phi2)))
-    cat = [np.concatenate([o[i] for o in out]) for i in range(7)]
-    bt = Bitangents(cat[0].astype(int), cat[1].astype(int), cat[2], cat[3], cat[4],
-                    cat[5].reshape(-1, 2), cat[6].reshape(-1, 2))
-    return bt, (counts[0] == 2) & (counts[1] == 2)
+    C = _forms(e1, e2)
+    grid, step, F = _grid_values(C, samples)
+    pos = F >= 0
+    change = pos != np.roll(pos, -1, axis=2)
+    kind, rows, cols = np.nonzero(change)
+    bt = _lines(e1, e2, C, kind, rows, grid[cols], grid[cols] + step, pos[kind, rows, cols])
+    return bt, np.all(np.count_nonzero(change, axis=2) == 2, axis=0)
