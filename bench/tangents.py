@@ -140,26 +140,38 @@ def _h(p, alpha, deriv=False):
 # serves both kinds. By the angle-addition formulas
 #     a cos psi = (a cos theta) cos alpha + (a sin theta) sin alpha,
 #     b sin psi = (-b sin theta) cos alpha + (b cos theta) sin alpha,
-# U, V and D are linear forms in (cos alpha, sin alpha): the five of a pair (U1, U2, V1, V2, D) are a
-# (5, 2) coefficient block, so on the fixed grid they are one matrix product and at any other angle
-# they take one cos and one sin for all five. The derivative of P cos alpha + Q sin alpha is
-# Q cos alpha - P sin alpha, and r' = (U U' + V V') / r.
+# U, V and D are linear forms P cos alpha + Q sin alpha: on the fixed grid the five of every pair
+# (U1, U2, V1, V2, D) are one matrix product, and at any other angle they take one cos and one sin
+# for all five. Differentiating, U' = -a sin psi and V' = b cos psi, so r' = (U U' + V V') / r
+# = kappa U V / r with kappa = (b^2 - a^2) / (a b) (the same for U2, V2 of ellipse 2 at alpha + pi,
+# whose product does not change sign), and D' = Q_D cos alpha - P_D sin alpha.
+#
+# The differences c1 - c2 are taken before anything is multiplied, so the rounding error of f is
+# that of the pair's own size and distance, not of their distance from the origin (h1 - h2 on
+# support functions evaluated at world coordinates cancels |c| eps).
 
 _SIGN = np.array([-1.0, 1.0])  # s of OUTER and INNER in f = D + r1 + s r2
+# Rows of the per-pair table W (``_forms``): P and Q of the five forms, kappa1 and kappa2, and for
+# a bracket also s and the sign of f at its lower end.
+_P, _Q, _KAPPA, _S, _UP = slice(0, 5), slice(5, 10), slice(10, 12), 12, 13
 
 
 def _forms(e1: Ellipses, e2: Ellipses) -> np.ndarray:
-    """Coefficients (P, Q) of cos alpha and sin alpha in U1, U2, V1, V2 and D, per pair: (5, k, 2)."""
-    C = np.empty((5, len(e1), 2))
+    """Per pair: P and Q of U1, U2, V1, V2 and D, then kappa1 and kappa2 (rows of a (14, k) table
+    whose last two rows the brackets fill in)."""
+    W = np.empty((14, len(e1)))
     for j, e in enumerate((e1, e2)):
         a, b = e.semi_axes[:, 0], e.semi_axes[:, 1]
         c, s = e.cos, e.sin
-        C[j, :, 0] = a * c
-        C[j, :, 1] = a * s
-        C[2 + j, :, 0] = -b * s
-        C[2 + j, :, 1] = b * c
-    C[4] = e1.centers - e2.centers
-    return C
+        W[j] = a * c
+        W[5 + j] = a * s
+        W[2 + j] = -b * s
+        W[7 + j] = b * c
+        W[10 + j] = (b * b - a * a) / (a * b)
+    d = e1.centers - e2.centers
+    W[4] = d[:, 0]
+    W[9] = d[:, 1]
+    return W
 
 
 @functools.lru_cache(maxsize=8)
@@ -172,13 +184,14 @@ def _grid(samples: int) -> tuple[np.ndarray, np.ndarray]:
     return grid, cs
 
 
-def _grid_values(C: np.ndarray, samples: int) -> tuple[np.ndarray, float, np.ndarray]:
+def _grid_values(W: np.ndarray, samples: int) -> tuple[np.ndarray, float, np.ndarray]:
     """Both bitangent functions of every pair on the grid: (grid, step, F), F (2, k, samples) with
     the outer function in F[0] and the inner one in F[1]."""
     grid, cs = _grid(samples)
-    k = C.shape[1]
-    L = (C.reshape(5 * k, 2) @ cs).reshape(5, k, samples)
-    r = np.hypot(L[0:2], L[2:4])
+    k = W.shape[1]
+    L = (W[:10].reshape(2, 5 * k).T @ cs).reshape(5, k, samples)
+    U, V = L[0:2], L[2:4]
+    r = np.sqrt(U * U + V * V)
     d = L[4] + r[0]
     F = np.empty((2, k, samples))
     np.subtract(d, r[1], out=F[0])
@@ -186,101 +199,135 @@ def _grid_values(C: np.ndarray, samples: int) -> tuple[np.ndarray, float, np.nda
     return grid, grid[1] - grid[0], F
 
 
-def _values(P: np.ndarray, Q: np.ndarray, s: np.ndarray, x: np.ndarray, deriv: bool = False):
-    """f = D + r1 + s r2 at angles x (m,), for rows with form coefficients P, Q (5, m) and signs s
-    (m,); with deriv, (f, f')."""
+def _values(W: np.ndarray, x: np.ndarray, deriv: bool = False):
+    """f = D + r1 + s r2 at angles x (m,) for brackets with table W (14, m); with deriv, (f, f')."""
     ca, sa = np.cos(x), np.sin(x)
-    L = P * ca + Q * sa
-    r = np.hypot(L[:2], L[2:4])
+    L = W[_P] * ca + W[_Q] * sa
+    U, V = L[0:2], L[2:4]
+    r = np.sqrt(U * U + V * V)
+    s = W[_S]
     f = L[4] + r[0] + s * r[1]
     if not deriv:
         return f
-    Ld = Q * ca - P * sa
-    dr = (L[:2] * Ld[:2] + L[2:4] * Ld[2:4]) / r
-    return f, Ld[4] + dr[0] + s * dr[1]
+    dr = W[_KAPPA] * U * V / r
+    return f, W[9] * ca - W[4] * sa + dr[0] + s * dr[1]
 
 
-def _refine(P, Q, s, lo, hi, up, iters=60):
-    """Safeguarded Newton (bisection whenever a Newton step leaves the bracket) on brackets [lo, hi]
-    holding a sign change of f, ``up`` = (f(lo) >= 0): (m,).
+def _refine(W, lo, hi, flo, fhi, iters=60):
+    """Safeguarded Newton on brackets [lo, hi] holding a sign change of f, from the secant of the
+    end values flo, fhi: (m,).
 
-    ``up`` stays true of the moving lo, which only ever moves to a point where f has lo's sign. A
-    row leaves the working arrays at its last step, so its answer does not depend on the other rows
-    and the late iterations run on the stragglers only.
+    A Newton step is taken when it lands inside the bracket and is at most half the step before
+    last (rtsafe's rule, Numerical Recipes 9.4), otherwise the bracket is bisected; without the
+    second condition Newton can cycle between two points of a steep, strongly curved f (a thin
+    ellipse's tip) with a bracket that never shrinks. The sign of f(lo) (kept in W) stays that of
+    flo as lo moves: lo only ever moves to a point where f has lo's sign. A row leaves the working
+    arrays at its last step, so its answer does not depend on the other rows and the late
+    iterations run on the stragglers only.
     """
-    x = 0.5 * (lo + hi)
+    x = lo + (hi - lo) * (flo / (flo - fhi))
+    W[_UP] = np.where(flo >= 0, 1.0, -1.0)
+    dx = dx_old = hi - lo
     out = np.empty_like(x)
     live = np.arange(len(x))
     with np.errstate(divide="ignore", invalid="ignore"):
         for _ in range(iters):
             if not len(live):
                 return out
-            fx, dfx = _values(P, Q, s, x, deriv=True)
-            left = (fx >= 0) != up  # the root is in [lo, x]
+            fx, dfx = _values(W, x, deriv=True)
+            left = fx * W[_UP] < 0  # the root is in [lo, x]
             hi = np.where(left, x, hi)
             lo = np.where(left, lo, x)
-            newton = x - fx / dfx
-            ok = (newton >= lo) & (newton <= hi)  # False for a nan or infinite step too
+            q = fx / dfx
+            newton = x - q
+            # False for a nan or infinite step too
+            ok = (newton >= lo) & (newton <= hi) & (np.abs(q) <= 0.5 * dx_old)
             x_new = np.where(fx == 0, x, np.where(ok, newton, 0.5 * (lo + hi)))
-            # Quadratic convergence: once a step is this small the next would be below rounding.
-            done = np.abs(x_new - x) <= 1e-11 * np.maximum(1.0, np.abs(x))
+            dx_old, dx = dx, np.abs(x_new - x)
+            # Quadratic convergence: once a step is this small the next would be below rounding
+            # (x stays in its bracket, within [0, 2 pi]).
+            done = dx <= 1e-11 * np.maximum(1.0, x)
             x = x_new
             if done.any():
                 out[live[done]] = x[done]
-                keep = ~done
-                live, x, lo, hi, up, s = live[keep], x[keep], lo[keep], hi[keep], up[keep], s[keep]
-                P, Q = P[:, keep], Q[:, keep]
+                keep = np.flatnonzero(~done)
+                live, x, lo, hi, dx, dx_old = (v[keep] for v in (live, x, lo, hi, dx, dx_old))
+                W = np.take(W, keep, axis=1)
     out[live] = x
     return out
 
 
-def _dip_brackets(P, Q, s, lo, hi, sgn, iters=36):
-    """Golden-section minimum of sgn f on [lo, hi] (paired); where it falls below 0 there are two
-    roots between grid points that the grid's signs did not show. Returns (xmin, dips)."""
+def _dip_brackets(W, lo, hi, sgn, M, iters=36):
+    """Golden-section minimum of sgn f on [lo, hi] (brackets with table W); where it falls below 0
+    there are two roots between grid points that the grid's signs did not show. Returns
+    (xmin, f(xmin), dips).
+
+    A row stops at its first value below 0, or as soon as the curvature bound |f''| <= M proves
+    sgn f > 0 on its current bracket, where all its later golden-section points would lie: through
+    any two points x1, x2 of [lo, hi], f(x) >= line(x) - M/2 |x - x1| |x - x2|, and the line is
+    smallest at an end. Only the rows that neither dip nor clear run all ``iters`` steps.
+    """
     g = (np.sqrt(5.0) - 1.0) / 2.0
     x1 = hi - g * (hi - lo)
     x2 = lo + g * (hi - lo)
-    f1 = sgn * _values(P, Q, s, x1)
-    f2 = sgn * _values(P, Q, s, x2)
-    for _ in range(iters):
-        left = f1 < f2
-        # Keep [lo, x2] when f1 < f2 (new inner point left of x1), else [x1, hi].
-        hi = np.where(left, x2, hi)
-        lo = np.where(left, lo, x1)
-        xn = np.where(left, hi - g * (hi - lo), lo + g * (hi - lo))
-        fn = sgn * _values(P, Q, s, xn)
-        x1, x2, f1, f2 = (np.where(left, xn, x2), np.where(left, x1, xn),
-                          np.where(left, fn, f2), np.where(left, f1, fn))
-        if np.all(np.minimum(f1, f2) < 0):
-            break
-    xm = np.where(f1 < f2, x1, x2)
-    fm = np.minimum(f1, f2)
-    return xm, fm < 0
+    f1 = sgn * _values(W, x1)
+    f2 = sgn * _values(W, x2)
+    xm, fm, dips = np.empty_like(lo), np.empty_like(lo), np.zeros(len(lo), dtype=bool)
+    live = np.arange(len(lo))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for it in range(iters + 1):
+            fmin = np.minimum(f1, f2)
+            dipped = fmin < 0
+            slope = (f2 - f1) / (x2 - x1)
+            clear = (np.minimum(f1 - slope * (x1 - lo), f2 + slope * (hi - x2))
+                     > 0.5 * M * (hi - lo) ** 2)
+            stop = dipped | clear if it < iters else np.ones(len(live), dtype=bool)
+            if stop.any():
+                at = live[stop]
+                xm[at] = np.where(f1 < f2, x1, x2)[stop]
+                fm[at] = (sgn * fmin)[stop]
+                dips[at] = dipped[stop]
+                keep = np.flatnonzero(~stop)
+                if not len(keep):
+                    break
+                live, lo, hi, x1, x2, f1, f2, sgn, M = (
+                    v[keep] for v in (live, lo, hi, x1, x2, f1, f2, sgn, M))
+                W = np.take(W, keep, axis=1)
+            left = f1 < f2
+            # Keep [lo, x2] when f1 < f2 (new inner point left of x1), else [x1, hi].
+            hi = np.where(left, x2, hi)
+            lo = np.where(left, lo, x1)
+            xn = np.where(left, hi - g * (hi - lo), lo + g * (hi - lo))
+            fn = sgn * _values(W, xn)
+            x1, x2, f1, f2 = (np.where(left, xn, x2), np.where(left, x1, xn),
+                              np.where(left, fn, f2), np.where(left, f1, fn))
+    return xm, fm, dips
 
 
-def _lines(e1: Ellipses, e2: Ellipses, C: np.ndarray, kind, rows, lo, hi, up) -> Bitangents:
-    """The common tangents of the brackets (pair ``rows``, ``kind``, [lo, hi], sign of f(lo)).
+def _lines(e1: Ellipses, e2: Ellipses, W: np.ndarray, kind, rows, lo, hi, flo, fhi) -> Bitangents:
+    """The common tangents of the brackets: pair ``rows``, ``kind``, [lo, hi] with f(lo) = flo and
+    f(hi) = fhi of opposite signs.
 
     At the root the support point of ellipse k for its normal has, in the local frame, the
     coordinates (a^2 cos psi, b^2 sin psi) / r = (a U, b V) / r, so its anomaly phi is atan2(V, U)
-    (cos phi = U / r, sin phi = V / r). On an inner line ellipse 2's normal is -n: its U2, V2 change
-    sign.
+    (cos phi = U / r, sin phi = V / r); in the world it is c + R(theta) (a U, b V) / r, and the
+    columns of R(theta) scaled by a and b are U's and V's coefficients. On an inner line ellipse
+    2's normal is -n: its U2, V2 change sign.
     """
-    Cr = C[:, rows]
-    P, Q = np.ascontiguousarray(Cr[..., 0]), np.ascontiguousarray(Cr[..., 1])
+    Wr = np.take(W, rows, axis=1)
     s = _SIGN[kind]
-    alpha = np.mod(_refine(P, Q, s, lo, hi, up), 2.0 * np.pi)
-    L = P[:4] * np.cos(alpha) + Q[:4] * np.sin(alpha)
-    U, V = L[:2], L[2:4]
+    Wr[_S] = s
+    alpha = np.mod(_refine(Wr, lo, hi, flo, fhi), 2.0 * np.pi)
+    P, Q = Wr[_P], Wr[_Q]
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    U, V = P[:2] * ca + Q[:2] * sa, P[2:4] * ca + Q[2:4] * sa
     U[1] *= -s
     V[1] *= -s
-    r = np.hypot(U, V)
+    r = np.sqrt(U * U + V * V)
+    xy = np.stack([U * P[:2] + V * P[2:4], U * Q[:2] + V * Q[2:4]], axis=-1) / r[..., None]
     phi = np.arctan2(V, U)
-    # World point: c + R(theta) (a U, b V) / r; the columns of R(theta) scaled by a and b are the
-    # coefficients of U and V.
-    pts = [e.centers[rows] + (U[j][:, None] * Cr[j] + V[j][:, None] * Cr[2 + j]) / r[j][:, None]
-           for j, e in enumerate((e1, e2))]
-    return Bitangents(rows.astype(int), kind.astype(int), alpha, phi[0], phi[1], pts[0], pts[1])
+    return Bitangents(rows.astype(int), kind.astype(int), alpha, phi[0], phi[1],
+                      e1.centers[rows] + xy[0], e2.centers[rows] + xy[1])
 
 
 def bitangents(e1: Ellipses, e2: Ellipses, samples: int = 32) -> Bitangents:
@@ -294,8 +341,8 @@ def bitangents(e1: Ellipses, e2: Ellipses, samples: int = 32) -> Bitangents:
     """
     if len(e1) != len(e2):
         raise ValueError("bitangents takes paired ellipses of the same length")
-    C = _forms(e1, e2)
-    grid, step, F = _grid_values(C, samples)
+    W = _forms(e1, e2)
+    grid, step, F = _grid_values(W, samples)
     # A pair whose function vanishes everywhere (identical ellipses) has no isolated roots.
     amax1, amin1 = e1.semi_axes.max(axis=1), e1.semi_axes.min(axis=1)
     amax2, amin2 = e2.semi_axes.max(axis=1), e2.semi_axes.min(axis=1)
@@ -305,7 +352,7 @@ def bitangents(e1: Ellipses, e2: Ellipses, samples: int = 32) -> Bitangents:
     kind, rows, cols = np.nonzero((pos != nxt) & live)
     lo = grid[cols]
     hi = lo + step
-    up = pos[kind, rows, cols]
+    flo, fhi = F[kind, rows, cols], F[kind, rows, (cols + 1) % samples]
     # An interval whose end values share a sign may still hold two roots. Since h'' + h is the
     # radius of curvature rho, |f''| <= rho1 + rho2 + |f| <= M below, and f departs from its
     # linear interpolant by at most M step^2 / 8 inside an interval: only intervals whose smaller
@@ -317,20 +364,21 @@ def bitangents(e1: Ellipses, e2: Ellipses, samples: int = 32) -> Bitangents:
     dkind, drow, dcol = np.nonzero(near0 & (pos == nxt) & live)
     if len(drow):
         sgn = np.where(pos[dkind, drow, dcol], 1.0, -1.0)
-        Cd = C[:, drow]
-        xm, dips = _dip_brackets(Cd[..., 0], Cd[..., 1], _SIGN[dkind], grid[dcol], grid[dcol] + step, sgn)
+        Wd = np.take(W, drow, axis=1)
+        Wd[_S] = _SIGN[dkind]
+        xm, fm, dips = _dip_brackets(Wd, grid[dcol], grid[dcol] + step, sgn, M[drow])
         if dips.any():
-            k, r, c, x, u = dkind[dips], drow[dips], dcol[dips], xm[dips], sgn[dips] > 0
-            # Two brackets each: [grid point, xm] and [xm, next grid point]; f(xm) has the sign
-            # opposite to the grid's.
+            k, r, c, x, y = dkind[dips], drow[dips], dcol[dips], xm[dips], fm[dips]
+            # Two brackets each: [grid point, xm] and [xm, next grid point].
             kind = np.concatenate([kind, k, k])
             rows = np.concatenate([rows, r, r])
             lo = np.concatenate([lo, grid[c], x])
             hi = np.concatenate([hi, x, grid[c] + step])
-            up = np.concatenate([up, u, ~u])
+            flo = np.concatenate([flo, F[k, r, c], y])
+            fhi = np.concatenate([fhi, y, F[k, r, (c + 1) % samples]])
             order = np.argsort(kind, kind="stable")  # outer lines first
-            kind, rows, lo, hi, up = kind[order], rows[order], lo[order], hi[order], up[order]
-    return _lines(e1, e2, C, kind, rows, lo, hi, up)
+            kind, rows, lo, hi, flo, fhi = (v[order] for v in (kind, rows, lo, hi, flo, fhi))
+    return _lines(e1, e2, W, kind, rows, lo, hi, flo, fhi)
 
 
 def pairwise_bitangents(e: Ellipses, samples: int = 32, chunk: int = 4096, check=None):
@@ -548,10 +596,11 @@ def sign_change_bitangents(e1: Ellipses, e2: Ellipses, samples: int = 32) -> tup
     """
     if len(e1) != len(e2):
         raise ValueError("sign_change_bitangents takes paired ellipses of the same length")
-    C = _forms(e1, e2)
-    grid, step, F = _grid_values(C, samples)
+    W = _forms(e1, e2)
+    grid, step, F = _grid_values(W, samples)
     pos = F >= 0
     change = pos != np.roll(pos, -1, axis=2)
     kind, rows, cols = np.nonzero(change)
-    bt = _lines(e1, e2, C, kind, rows, grid[cols], grid[cols] + step, pos[kind, rows, cols])
+    bt = _lines(e1, e2, W, kind, rows, grid[cols], grid[cols] + step, F[kind, rows, cols],
+                F[kind, rows, (cols + 1) % samples])
     return bt, np.all(np.count_nonzero(change, axis=2) == 2, axis=0)
