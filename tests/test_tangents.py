@@ -241,3 +241,283 @@ def test_bitangents_do_not_depend_on_the_grid():
     assert len(f) == len(c)
     assert np.array_equal(fine.pair[f], coarse.pair[c]) and np.array_equal(fine.kind[f], coarse.kind[c])
     assert np.allclose(fine.p1[f], coarse.p1[c], atol=1e-9) and np.allclose(fine.p2[f], coarse.p2[c], atol=1e-9)
+
+
+# -- the vectorised root search against the formulas it replaced ------------------------------
+#
+# The reference below is bench.tangents' bitangent search as it was before both kinds were
+# evaluated from one set of linear forms (commit 6d533ed): h1 - h2 and h1(alpha) + h2(alpha + pi)
+# from support functions at world coordinates, one kind at a time, Newton from the bracket's
+# middle. The new code must find the same lines of the same pairs, in the same order.
+
+def _ref_h(p, alpha, deriv=False):
+    cx, cy, a, b, th = (v[:, None] for v in p) if alpha.ndim == 2 else p
+    psi = alpha - th
+    cp, sp = np.cos(psi), np.sin(psi)
+    r = np.hypot(a * cp, b * sp)
+    h = cx * np.cos(alpha) + cy * np.sin(alpha) + r
+    if not deriv:
+        return h
+    return h, -cx * np.sin(alpha) + cy * np.cos(alpha) + (b * b - a * a) * sp * cp / r
+
+
+def _ref_f(kind, p1, p2, alpha, deriv=False):
+    shift, sign = (0.0, -1.0) if kind == tangents.OUTER else (np.pi, 1.0)
+    if not deriv:
+        return _ref_h(p1, alpha) + sign * _ref_h(p2, alpha + shift)
+    (h1, d1), (h2, d2) = _ref_h(p1, alpha, True), _ref_h(p2, alpha + shift, True)
+    return h1 + sign * h2, d1 + sign * d2
+
+
+def _ref_refine(kind, p1, p2, lo, hi):
+    flo = _ref_f(kind, p1, p2, lo)
+    x = 0.5 * (lo + hi)
+    for _ in range(60):
+        fx, dfx = _ref_f(kind, p1, p2, x, deriv=True)
+        left = (fx >= 0) != (flo >= 0)
+        hi, lo, flo = np.where(left, x, hi), np.where(left, lo, x), np.where(left, flo, fx)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = x - fx / dfx
+        ok = np.isfinite(newton) & (newton >= lo) & (newton <= hi)
+        x_new = np.where(fx == 0, x, np.where(ok, newton, 0.5 * (lo + hi)))
+        done = np.abs(x_new - x) <= 1e-11 * np.maximum(1.0, np.abs(x))
+        x = x_new
+        if np.all(done):
+            break
+    return x
+
+
+def _ref_dips(kind, p1, p2, lo, hi, s):
+    g = (np.sqrt(5.0) - 1.0) / 2.0
+    x1, x2 = hi - g * (hi - lo), lo + g * (hi - lo)
+    f1, f2 = s * _ref_f(kind, p1, p2, x1), s * _ref_f(kind, p1, p2, x2)
+    for _ in range(36):
+        left = f1 < f2
+        hi, lo = np.where(left, x2, hi), np.where(left, lo, x1)
+        xn = np.where(left, hi - g * (hi - lo), lo + g * (hi - lo))
+        fn = s * _ref_f(kind, p1, p2, xn)
+        x1, x2, f1, f2 = (np.where(left, xn, x2), np.where(left, x1, xn),
+                          np.where(left, fn, f2), np.where(left, f1, fn))
+        if np.all(np.minimum(f1, f2) < 0):
+            break
+    return np.where(f1 < f2, x1, x2), np.minimum(f1, f2) < 0
+
+
+def _ref_roots(kind, e1, e2, samples, dips):
+    """(rows, alpha, number of grid sign changes per pair) of one kind."""
+    k = len(e1)
+    p1 = (e1.centers[:, 0], e1.centers[:, 1], e1.semi_axes[:, 0], e1.semi_axes[:, 1], e1.angles)
+    p2 = (e2.centers[:, 0], e2.centers[:, 1], e2.semi_axes[:, 0], e2.semi_axes[:, 1], e2.angles)
+    grid = np.linspace(0.0, 2.0 * np.pi, samples, endpoint=False)
+    step = grid[1] - grid[0]
+    f = _ref_f(kind, p1, p2, np.broadcast_to(grid, (k, samples)))
+    amax1, amin1 = e1.semi_axes.max(axis=1), e1.semi_axes.min(axis=1)
+    amax2, amin2 = e2.semi_axes.max(axis=1), e2.semi_axes.min(axis=1)
+    live = ~(np.max(np.abs(f), axis=1) <= 1e-12 * np.maximum(amax1, amax2)) if dips else np.ones(k, bool)
+    pos = f >= 0
+    nxt = np.roll(pos, -1, axis=1)
+    changes = np.count_nonzero(pos != nxt, axis=1)
+    rows, cols = np.nonzero((pos != nxt) & live[:, None])
+    lo, hi = grid[cols], grid[cols] + step
+    if dips:
+        af = np.abs(f)
+        M = (amax1**2 / amin1 + amax2**2 / amin2 + amax1 + amax2
+             + np.hypot(*(e1.centers - e2.centers).T))
+        near0 = np.minimum(af, np.roll(af, -1, axis=1)) <= (M * step * step / 8.0)[:, None]
+        drow, dcol = np.nonzero(near0 & (pos == nxt) & live[:, None])
+        if len(drow):
+            s = np.where(pos[drow, dcol], 1.0, -1.0)
+            xm, dip = _ref_dips(kind, tuple(v[drow] for v in p1), tuple(v[drow] for v in p2),
+                                grid[dcol], grid[dcol] + step, s)
+            r, c, x = drow[dip], dcol[dip], xm[dip]
+            rows = np.concatenate([rows, r, r])
+            lo, hi = np.concatenate([lo, grid[c], x]), np.concatenate([hi, x, grid[c] + step])
+    if not len(rows):
+        return rows, np.zeros(0), changes
+    alpha = _ref_refine(kind, tuple(v[rows] for v in p1), tuple(v[rows] for v in p2), lo, hi)
+    return rows, np.mod(alpha, 2.0 * np.pi), changes
+
+
+def _ref_support(e, alpha):
+    """Reference support anomaly and point of ellipse k for the normal angle alpha[k]."""
+    a, b, th = e.semi_axes[:, 0], e.semi_axes[:, 1], e.angles
+    phi = np.arctan2(b * np.sin(alpha - th), a * np.cos(alpha - th))
+    lx, ly = a * np.cos(phi), b * np.sin(phi)
+    c, s = np.cos(th), np.sin(th)
+    return phi, e.centers + np.stack([lx * c - ly * s, lx * s + ly * c], axis=1)
+
+
+def _reference(e1, e2, samples, dips=True):
+    """(pair, kind, alpha) of the reference search, and for dips=False the complete flags."""
+    parts = [_ref_roots(kind, e1, e2, samples, dips) for kind in (tangents.OUTER, tangents.INNER)]
+    pair = np.concatenate([p[0] for p in parts]).astype(int)
+    kind = np.concatenate([np.full(len(p[0]), k) for k, p in enumerate(parts)]).astype(int)
+    alpha = np.concatenate([p[1] for p in parts])
+    return pair, kind, alpha, (parts[0][2] == 2) & (parts[1][2] == 2)
+
+
+def _pair_family(name: str, n: int, rng) -> tuple[Ellipses, Ellipses]:
+    """Random pairs of one kind of configuration, the adversarial ones included."""
+    a = rng.uniform(0.2, 4, (n, 2))
+    a[:, 1] = a[:, 0] * rng.uniform(0.02, 1.0, n)
+    b = rng.uniform(0.2, 4, (n, 2))
+    b[:, 1] = b[:, 0] * rng.uniform(0.02, 1.0, n)
+    c, d = rng.uniform(-4, 4, (n, 2)), rng.uniform(-4, 4, (n, 2))
+    t1, t2 = rng.uniform(0, np.pi, n), rng.uniform(0, np.pi, n)
+    u = np.stack([np.cos(2 * t1), np.sin(2 * t1)], axis=1)
+    gap = rng.choice([-1.0, 1.0], n) * 10.0 ** rng.uniform(-12, -3, n)
+    if name == "disjoint":
+        d = c + (a[:, :1] + b[:, :1] + rng.uniform(0.01, 5, (n, 1))) * u
+    elif name == "touching_circles":  # gaps and overlaps of 1e-12 .. 1e-3
+        a[:, 1], b[:, 1] = a[:, 0], b[:, 0]
+        d = c + (a[:, :1] + b[:, :1] + gap[:, None]) * u
+    elif name == "touching":  # e2 moved along u until its support line nearly meets e1's
+        e1 = Ellipses.from_arrays(c, a, t1)
+        e2 = Ellipses.from_arrays(np.zeros((n, 2)), b, t2)
+        h = tangents.support_function(e1, 2 * t1) + tangents.support_function(e2, 2 * t1 + np.pi)
+        d = u * (h + gap)[:, None]
+    elif name == "crossing":
+        d = c + rng.uniform(-0.5, 0.5, (n, 2)) * a[:, :1]
+    elif name == "nested":
+        b = a * rng.uniform(0.05, 0.5, (n, 1))
+        d = c + rng.uniform(-0.2, 0.2, (n, 2)) * b[:, 1:]
+    elif name == "nearly_identical":
+        eps = 10.0 ** rng.uniform(-10, -3, n)
+        b = a * (1 + eps[:, None] * rng.normal(size=(n, 2)))
+        d, t2 = c + eps[:, None] * rng.normal(size=(n, 2)), t1 + eps * rng.normal(size=n)
+    elif name == "identical":
+        b, d, t2 = a.copy(), c.copy(), t1.copy()
+    elif name == "rotated_copies":  # same shape and centre: four crossings
+        b, d = a.copy(), c.copy()
+    elif name == "elongated":  # b / a down to 1e-4
+        a[:, 1] = a[:, 0] * 10.0 ** rng.uniform(-4, -2, n)
+        b[:, 1] = b[:, 0] * 10.0 ** rng.uniform(-4, -2, n)
+    elif name in ("tiny", "huge"):
+        s = 1e-7 if name == "tiny" else 1e7
+        a, b, c, d = a * s, b * s, c * s, d * s
+    elif name == "far_from_origin":
+        off = rng.uniform(-1e4, 1e4, (n, 2))
+        c, d = c + off, d + off
+    else:
+        assert name == "random"
+    return Ellipses.from_arrays(c, a, t1), Ellipses.from_arrays(d, b, t2)
+
+
+FAMILIES = ["random", "disjoint", "touching_circles", "touching", "crossing", "nested",
+            "nearly_identical", "identical", "rotated_copies", "elongated", "tiny", "huge",
+            "far_from_origin"]
+
+
+def _pair_scale(e1, e2, pair):
+    """Per line: the size of its pair's setting (centre magnitudes plus semi-axes)."""
+    s1 = np.max(np.abs(e1.centers), axis=1) + np.max(e1.semi_axes, axis=1)
+    s2 = np.max(np.abs(e2.centers), axis=1) + np.max(e2.semi_axes, axis=1)
+    return np.maximum(s1, s2)[pair]
+
+
+def _assert_same_lines(bt, ref_pair, ref_kind, ref_alpha, e1, e2):
+    """Same lines as the reference, and each line's anomalies and points those of its normal."""
+    assert np.array_equal(bt.pair, ref_pair) and np.array_equal(bt.kind, ref_kind)
+    if not len(bt):
+        return
+    L = _pair_scale(e1, e2, bt.pair)
+    # At a root f' = +-|p1 - p2| (both tangent points lie on the line, f' = (p1 - p2) . t), so an
+    # evaluation error of a few eps L moves the root by eps L / |p1 - p2|: the reference's own error.
+    sep = np.hypot(*(bt.p1 - bt.p2).T)
+    dalpha = np.abs(geometry.wrap_angle(bt.alpha - ref_alpha))
+    assert np.all(dalpha <= 64 * np.finfo(float).eps * L / np.maximum(sep, 1e-300) + 1e-15), dalpha.max()
+    assert np.all((bt.alpha >= 0) & (bt.alpha < 2 * np.pi))
+    a1, a2 = e1.take(bt.pair), e2.take(bt.pair)
+    phi1, q1 = _ref_support(a1, bt.alpha)
+    phi2, q2 = _ref_support(a2, np.where(bt.kind == tangents.OUTER, bt.alpha, bt.alpha + np.pi))
+    assert np.all(np.abs(bt.p1 - q1).max(axis=1) <= 1e-12 * L)
+    assert np.all(np.abs(bt.p2 - q2).max(axis=1) <= 1e-12 * L)
+    # phi is atan2 of (b sin psi, a cos psi): its rounding grows with a / b.
+    thin1 = a1.semi_axes.max(axis=1) / a1.semi_axes.min(axis=1)
+    thin2 = a2.semi_axes.max(axis=1) / a2.semi_axes.min(axis=1)
+    assert np.all(np.abs(geometry.wrap_angle(bt.phi1 - phi1)) <= 1e-13 * thin1)
+    assert np.all(np.abs(geometry.wrap_angle(bt.phi2 - phi2)) <= 1e-13 * thin2)
+
+
+@pytest.mark.parametrize("samples", [32, 64])
+@pytest.mark.parametrize("family", FAMILIES)
+def test_bitangents_find_the_reference_lines(family, samples):
+    e1, e2 = _pair_family(family, 1500, np.random.default_rng(FAMILIES.index(family)))
+    pair, kind, alpha, _ = _reference(e1, e2, samples)
+    _assert_same_lines(tangents.bitangents(e1, e2, samples), pair, kind, alpha, e1, e2)
+
+
+@pytest.mark.parametrize("samples", [32, 64])
+@pytest.mark.parametrize("family", FAMILIES)
+def test_sign_change_bitangents_find_the_reference_lines_and_complete_pairs(family, samples):
+    e1, e2 = _pair_family(family, 1500, np.random.default_rng(100 + FAMILIES.index(family)))
+    pair, kind, alpha, complete = _reference(e1, e2, samples, dips=False)
+    bt, got = tangents.sign_change_bitangents(e1, e2, samples)
+    assert np.array_equal(got, complete)
+    _assert_same_lines(bt, pair, kind, alpha, e1, e2)
+
+
+def test_sign_change_bitangents_of_one_cover_against_its_neighbours():
+    """The optimal planner's use: one ellipse repeated against many (paired arrays of one length)."""
+    rng = np.random.default_rng(5)
+    e1, e2 = _pair_family("random", 400, rng)
+    one = e1.take(np.zeros(400, dtype=int))
+    pair, kind, alpha, complete = _reference(one, e2, 32, dips=False)
+    bt, got = tangents.sign_change_bitangents(one, e2)
+    assert np.array_equal(got, complete) and got.any() and not got.all()
+    _assert_same_lines(bt, pair, kind, alpha, one, e2)
+
+
+def test_complete_pairs_have_exactly_the_lines_bitangents_finds():
+    e1, e2 = _pair_family("random", 2000, np.random.default_rng(8))
+    bt, complete = tangents.sign_change_bitangents(e1, e2)
+    full = tangents.bitangents(e1, e2)
+    assert complete.sum() > 500
+    a, b = complete[bt.pair], complete[full.pair]
+    for field in ("pair", "kind", "alpha", "phi1", "phi2", "p1", "p2"):
+        assert np.array_equal(getattr(bt, field)[a], getattr(full, field)[b]), field
+
+
+def test_every_returned_line_is_a_common_tangent_of_thin_ellipses_on_coarse_grids():
+    """Newton could cycle between two points of a thin ellipse's steep, strongly curved support
+    function inside a bracket that never shrank, and return the last iterate, a non-root, after
+    60 steps; rtsafe's rule (bisect unless the step halves) converges. Lines may be missed on so
+    coarse a grid, never invented."""
+    rng = np.random.default_rng(0)
+    e1, e2 = _pair_family("elongated", 6000, rng)
+    for samples in (8, 12, 16):
+        for bt in (tangents.bitangents(e1, e2, samples), tangents.sign_change_bitangents(e1, e2, samples)[0]):
+            a1, a2 = e1.take(bt.pair), e2.take(bt.pair)
+            h1 = tangents.support_function(a1, bt.alpha)
+            h2 = np.where(bt.kind == tangents.OUTER, tangents.support_function(a2, bt.alpha),
+                          -tangents.support_function(a2, bt.alpha + np.pi))
+            assert np.all(np.abs(h1 - h2) <= 1e-9 * _pair_scale(e1, e2, bt.pair)), samples
+
+
+def test_bitangents_are_exact_far_from_the_origin():
+    """f's rounding is that of the pair's own size and distance: the centres' difference is taken
+    first. Moved by 3 * 2^20 (exactly: the centres are multiples of 2^-16), a pair keeps its
+    angles to a few eps (size / |p1 - p2|); support functions at world coordinates lost ~eps * 3e6."""
+    rng = np.random.default_rng(21)
+    e1, e2 = _pair_family("random", 2000, rng)
+    c1, c2 = (np.round(e.centers * 2**16) / 2**16 for e in (e1, e2))
+    near1 = Ellipses.from_arrays(c1, e1.semi_axes, e1.angles)
+    near2 = Ellipses.from_arrays(c2, e2.semi_axes, e2.angles)
+    shift = np.array([3.0, -3.0]) * 2**20
+    far1 = Ellipses.from_arrays(c1 + shift, e1.semi_axes, e1.angles)
+    far2 = Ellipses.from_arrays(c2 + shift, e2.semi_axes, e2.angles)
+    assert np.array_equal(far1.centers - far2.centers, near1.centers - near2.centers)
+    for fn in (tangents.bitangents, lambda a, b: tangents.sign_change_bitangents(a, b)[0]):
+        bn, bf = fn(near1, near2), fn(far1, far2)
+        assert np.array_equal(bn.pair, bf.pair) and np.array_equal(bn.kind, bf.kind)
+        L = _pair_scale(near1, near2, bn.pair)
+        sep = np.hypot(*(bn.p1 - bn.p2).T)
+        assert np.all(np.abs(geometry.wrap_angle(bn.alpha - bf.alpha)) <= 64 * np.finfo(float).eps * L / sep)
+        assert np.allclose(bf.p1 - shift, bn.p1, rtol=0, atol=1e-9 * np.max(L))
+
+
+def test_empty_pairs():
+    e = Ellipses.empty()
+    for bt in (tangents.bitangents(e, e), tangents.sign_change_bitangents(e, e)[0]):
+        assert len(bt) == 0 and bt.p1.shape == (0, 2) and bt.p2.shape == (0, 2)
+    assert tangents.sign_change_bitangents(e, e)[1].shape == (0,)
