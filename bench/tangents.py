@@ -12,7 +12,9 @@ over the ellipse for the unit normal ``n = (cos alpha, sin alpha)``): the line
 where ``h1(alpha) = h2(alpha)``, and separates them (an *inner* bitangent) where
 ``h1(alpha) = -h2(alpha + pi)``. Both functions are smooth and 2 pi periodic; their roots
 are bracketed on a grid (plus the local extrema of ``|f|`` that dip through zero between
-grid points) and refined by bisection to machine precision.
+grid points) and refined to machine precision by Newton's method safeguarded by bisection.
+Both functions are built from the same three terms (see the note above ``_forms``), so one
+evaluation serves both kinds.
 
 >>> import numpy as np
 >>> from bench.geometry import Ellipses
@@ -113,27 +115,22 @@ def _params(e: Ellipses, rows=None) -> tuple[np.ndarray, ...]:
     return p if rows is None else tuple(v[rows] for v in p)
 
 
-def _h(p, alpha, deriv=False):
-    """Support function (and its derivative in alpha) for paired parameters p and angles alpha;
-    alpha may carry a trailing axis (then p is broadcast along it)."""
+def _h(p, alpha):
+    """Support function for paired parameters p (:func:`_params`) and angles alpha; alpha may
+    carry a trailing axis (then p is broadcast along it). The bitangent search below does not use
+    it (it evaluates both kinds from shared linear forms); planners/optimal.py does."""
     cx, cy, a, b, th = p
     if alpha.ndim == 2:
         cx, cy, a, b, th = (v[:, None] for v in p)
-    ca, sa = np.cos(alpha), np.sin(alpha)
     psi = alpha - th
-    cp, sp = np.cos(psi), np.sin(psi)
-    r = np.hypot(a * cp, b * sp)
-    h = cx * ca + cy * sa + r
-    if not deriv:
-        return h
-    return h, -cx * sa + cy * ca + (b * b - a * a) * sp * cp / r
+    return cx * np.cos(alpha) + cy * np.sin(alpha) + np.hypot(a * np.cos(psi), b * np.sin(psi))
 
 
 # Both bitangent functions of a pair from one evaluation.
 #
-# With n = (cos alpha, sin alpha) and psi = alpha - theta, h(alpha) = c . n + r(alpha), r = |(U, V)|,
-# U = a cos psi, V = b sin psi. Under alpha -> alpha + pi both n and (cos psi, sin psi) change sign,
-# so r does not and h(alpha + pi) = -c . n + r(alpha). Hence, with D = (c1 - c2) . n,
+# With n = (cos alpha, sin alpha) and psi = alpha - theta, h(alpha) = c . n + r(alpha) with
+# r = |(U, V)|, U = a cos psi, V = b sin psi. Under alpha -> alpha + pi both n and
+# (cos psi, sin psi) change sign, so r does not and h(alpha + pi) = -c . n + r(alpha). Hence, with D = (c1 - c2) . n,
 #     outer: h1(alpha) - h2(alpha)      = D + r1 - r2,
 #     inner: h1(alpha) + h2(alpha + pi) = D + r1 + r2,
 # that is f = D + r1 + s r2 with s = -1 (outer) or +1 (inner), and one evaluation of D, r1, r2
@@ -147,8 +144,9 @@ def _h(p, alpha, deriv=False):
 # whose product does not change sign), and D' = Q_D cos alpha - P_D sin alpha.
 #
 # The differences c1 - c2 are taken before anything is multiplied, so the rounding error of f is
-# that of the pair's own size and distance, not of their distance from the origin (h1 - h2 on
-# support functions evaluated at world coordinates cancels |c| eps).
+# that of the pair's own size and distance, not of their distance from the origin (h1 - h2 of
+# support functions evaluated at world coordinates loses |c| eps to cancellation). r is
+# sqrt(U^2 + V^2) rather than np.hypot, which is ~8x slower; squares overflow only above 1e150.
 
 _SIGN = np.array([-1.0, 1.0])  # s of OUTER and INNER in f = D + r1 + s r2
 # Rows of the per-pair table W (``_forms``): P and Q of the five forms, kappa1 and kappa2, and for

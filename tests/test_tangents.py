@@ -313,7 +313,9 @@ def _ref_roots(kind, e1, e2, samples, dips):
     f = _ref_f(kind, p1, p2, np.broadcast_to(grid, (k, samples)))
     amax1, amin1 = e1.semi_axes.max(axis=1), e1.semi_axes.min(axis=1)
     amax2, amin2 = e2.semi_axes.max(axis=1), e2.semi_axes.min(axis=1)
-    live = ~(np.max(np.abs(f), axis=1) <= 1e-12 * np.maximum(amax1, amax2)) if dips else np.ones(k, bool)
+    live = np.ones(k, bool)
+    if dips:
+        live = ~(np.max(np.abs(f), axis=1) <= 1e-12 * np.maximum(amax1, amax2))
     pos = f >= 0
     nxt = np.roll(pos, -1, axis=1)
     changes = np.count_nonzero(pos != nxt, axis=1)
@@ -422,10 +424,12 @@ def _assert_same_lines(bt, ref_pair, ref_kind, ref_alpha, e1, e2):
         return
     L = _pair_scale(e1, e2, bt.pair)
     # At a root f' = +-|p1 - p2| (both tangent points lie on the line, f' = (p1 - p2) . t), so an
-    # evaluation error of a few eps L moves the root by eps L / |p1 - p2|: the reference's own error.
+    # evaluation error of a few eps L moves the root by eps L / |p1 - p2|: the reference's own
+    # error.
     sep = np.hypot(*(bt.p1 - bt.p2).T)
     dalpha = np.abs(geometry.wrap_angle(bt.alpha - ref_alpha))
-    assert np.all(dalpha <= 64 * np.finfo(float).eps * L / np.maximum(sep, 1e-300) + 1e-15), dalpha.max()
+    tol = 64 * np.finfo(float).eps * L / np.maximum(sep, 1e-300) + 1e-15
+    assert np.all(dalpha <= tol), dalpha.max()
     assert np.all((bt.alpha >= 0) & (bt.alpha < 2 * np.pi))
     a1, a2 = e1.take(bt.pair), e2.take(bt.pair)
     phi1, q1 = _ref_support(a1, bt.alpha)
@@ -458,7 +462,7 @@ def test_sign_change_bitangents_find_the_reference_lines_and_complete_pairs(fami
 
 
 def test_sign_change_bitangents_of_one_cover_against_its_neighbours():
-    """The optimal planner's use: one ellipse repeated against many (paired arrays of one length)."""
+    """The optimal planner's use: one ellipse repeated against many (paired arrays)."""
     rng = np.random.default_rng(5)
     e1, e2 = _pair_family("random", 400, rng)
     one = e1.take(np.zeros(400, dtype=int))
@@ -486,7 +490,8 @@ def test_every_returned_line_is_a_common_tangent_of_thin_ellipses_on_coarse_grid
     rng = np.random.default_rng(0)
     e1, e2 = _pair_family("elongated", 6000, rng)
     for samples in (8, 12, 16):
-        for bt in (tangents.bitangents(e1, e2, samples), tangents.sign_change_bitangents(e1, e2, samples)[0]):
+        for bt in (tangents.bitangents(e1, e2, samples),
+                   tangents.sign_change_bitangents(e1, e2, samples)[0]):
             a1, a2 = e1.take(bt.pair), e2.take(bt.pair)
             h1 = tangents.support_function(a1, bt.alpha)
             h2 = np.where(bt.kind == tangents.OUTER, tangents.support_function(a2, bt.alpha),
@@ -497,7 +502,8 @@ def test_every_returned_line_is_a_common_tangent_of_thin_ellipses_on_coarse_grid
 def test_bitangents_are_exact_far_from_the_origin():
     """f's rounding is that of the pair's own size and distance: the centres' difference is taken
     first. Moved by 3 * 2^20 (exactly: the centres are multiples of 2^-16), a pair keeps its
-    angles to a few eps (size / |p1 - p2|); support functions at world coordinates lost ~eps * 3e6."""
+    angles to a few eps (size / |p1 - p2|); support functions at world coordinates lost
+    ~eps * 3e6."""
     rng = np.random.default_rng(21)
     e1, e2 = _pair_family("random", 2000, rng)
     c1, c2 = (np.round(e.centers * 2**16) / 2**16 for e in (e1, e2))
@@ -512,7 +518,8 @@ def test_bitangents_are_exact_far_from_the_origin():
         assert np.array_equal(bn.pair, bf.pair) and np.array_equal(bn.kind, bf.kind)
         L = _pair_scale(near1, near2, bn.pair)
         sep = np.hypot(*(bn.p1 - bn.p2).T)
-        assert np.all(np.abs(geometry.wrap_angle(bn.alpha - bf.alpha)) <= 64 * np.finfo(float).eps * L / sep)
+        tol = 64 * np.finfo(float).eps * L / sep
+        assert np.all(np.abs(geometry.wrap_angle(bn.alpha - bf.alpha)) <= tol)
         assert np.allclose(bf.p1 - shift, bn.p1, rtol=0, atol=1e-9 * np.max(L))
 
 

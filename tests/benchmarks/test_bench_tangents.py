@@ -77,8 +77,8 @@ def test_bench_sign_change_bitangents_one_against_nearest(benchmark, m):
     bt, complete = benchmark(tangents.sign_change_bitangents, e1, e2)
     assert complete.sum() > m // 2
     # a complete (disjoint) pair has its two outer and two inner lines
-    counts = np.bincount(bt.pair[complete[bt.pair]] * 2 + bt.kind[complete[bt.pair]], minlength=2 * m)
-    assert np.all(counts.reshape(m, 2)[complete] == 2)
+    counts = np.bincount(bt.pair * 2 + bt.kind, minlength=2 * m).reshape(m, 2)
+    assert np.all(counts[complete] == 2)
     _assert_tangent(bt, e1, e2)
 
 
