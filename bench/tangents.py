@@ -130,7 +130,8 @@ def _h(p, alpha):
 #
 # With n = (cos alpha, sin alpha) and psi = alpha - theta, h(alpha) = c . n + r(alpha) with
 # r = |(U, V)|, U = a cos psi, V = b sin psi. Under alpha -> alpha + pi both n and
-# (cos psi, sin psi) change sign, so r does not and h(alpha + pi) = -c . n + r(alpha). Hence, with D = (c1 - c2) . n,
+# (cos psi, sin psi) change sign, so r does not and h(alpha + pi) = -c . n + r(alpha). Hence,
+# with D = (c1 - c2) . n,
 #     outer: h1(alpha) - h2(alpha)      = D + r1 - r2,
 #     inner: h1(alpha) + h2(alpha + pi) = D + r1 + r2,
 # that is f = D + r1 + s r2 with s = -1 (outer) or +1 (inner), and one evaluation of D, r1, r2
