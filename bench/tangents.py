@@ -12,7 +12,9 @@ over the ellipse for the unit normal ``n = (cos alpha, sin alpha)``): the line
 where ``h1(alpha) = h2(alpha)``, and separates them (an *inner* bitangent) where
 ``h1(alpha) = -h2(alpha + pi)``. Both functions are smooth and 2 pi periodic; their roots
 are bracketed on a grid (plus the local extrema of ``|f|`` that dip through zero between
-grid points) and refined by bisection to machine precision.
+grid points) and refined to machine precision by Newton's method safeguarded by bisection.
+Both functions are built from the same three terms (see the note above ``_forms``), so one
+evaluation serves both kinds.
 
 >>> import numpy as np
 >>> from bench.geometry import Ellipses
@@ -27,6 +29,7 @@ grid points) and refined by bisection to machine precision.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -85,14 +88,6 @@ def support_anomaly(e: Ellipses, alpha) -> np.ndarray:
     return np.arctan2(b * np.sin(psi), a * np.cos(psi))
 
 
-def _point(e: Ellipses, phi: np.ndarray) -> np.ndarray:
-    """Paired boundary points: ellipse k at anomaly phi[k]: (k, 2)."""
-    cx, cy, a, b, th = _parts(e)
-    lx, ly = a * np.cos(phi), b * np.sin(phi)
-    c, s = np.cos(th), np.sin(th)
-    return np.stack([cx + lx * c - ly * s, cy + lx * s + ly * c], axis=-1)
-
-
 @dataclass(frozen=True)
 class Bitangents:
     """Common tangent lines of paired ellipses, one row per line.
@@ -115,128 +110,223 @@ class Bitangents:
 
 
 def _params(e: Ellipses, rows=None) -> tuple[np.ndarray, ...]:
-    """(cx, cy, a, b, theta) of each ellipse (optionally of rows ``rows``), for the hot loops."""
+    """(cx, cy, a, b, theta) of each ellipse (optionally of rows ``rows``), for :func:`_h`."""
     p = _parts(e)
     return p if rows is None else tuple(v[rows] for v in p)
 
 
-def _h(p, alpha, deriv=False):
-    """Support function (and its derivative in alpha) for paired parameters p and angles alpha;
-    alpha may carry a trailing axis (then p is broadcast along it)."""
+def _h(p, alpha):
+    """Support function for paired parameters p (:func:`_params`) and angles alpha; alpha may
+    carry a trailing axis (then p is broadcast along it). The bitangent search below does not use
+    it (it evaluates both kinds from shared linear forms); planners/optimal.py does."""
     cx, cy, a, b, th = p
     if alpha.ndim == 2:
         cx, cy, a, b, th = (v[:, None] for v in p)
-    ca, sa = np.cos(alpha), np.sin(alpha)
     psi = alpha - th
-    cp, sp = np.cos(psi), np.sin(psi)
-    r = np.hypot(a * cp, b * sp)
-    h = cx * ca + cy * sa + r
+    return cx * np.cos(alpha) + cy * np.sin(alpha) + np.hypot(a * np.cos(psi), b * np.sin(psi))
+
+
+# Both bitangent functions of a pair from one evaluation.
+#
+# With n = (cos alpha, sin alpha) and psi = alpha - theta, h(alpha) = c . n + r(alpha) with
+# r = |(U, V)|, U = a cos psi, V = b sin psi. Under alpha -> alpha + pi both n and
+# (cos psi, sin psi) change sign, so r does not and h(alpha + pi) = -c . n + r(alpha). Hence,
+# with D = (c1 - c2) . n,
+#     outer: h1(alpha) - h2(alpha)      = D + r1 - r2,
+#     inner: h1(alpha) + h2(alpha + pi) = D + r1 + r2,
+# that is f = D + r1 + s r2 with s = -1 (outer) or +1 (inner), and one evaluation of D, r1, r2
+# serves both kinds. By the angle-addition formulas
+#     a cos psi = (a cos theta) cos alpha + (a sin theta) sin alpha,
+#     b sin psi = (-b sin theta) cos alpha + (b cos theta) sin alpha,
+# U, V and D are linear forms P cos alpha + Q sin alpha: on the fixed grid the five of every pair
+# (U1, U2, V1, V2, D) are one matrix product, and at any other angle they take one cos and one sin
+# for all five. Differentiating, U' = -a sin psi and V' = b cos psi, so r' = (U U' + V V') / r
+# = kappa U V / r with kappa = (b^2 - a^2) / (a b) (the same for U2, V2 of ellipse 2 at alpha + pi,
+# whose product does not change sign), and D' = Q_D cos alpha - P_D sin alpha.
+#
+# The differences c1 - c2 are taken before anything is multiplied, so the rounding error of f is
+# that of the pair's own size and distance, not of their distance from the origin (h1 - h2 of
+# support functions evaluated at world coordinates loses |c| eps to cancellation). r is
+# sqrt(U^2 + V^2) rather than np.hypot, which is ~8x slower; squares overflow only above 1e150.
+
+_SIGN = np.array([-1.0, 1.0])  # s of OUTER and INNER in f = D + r1 + s r2
+# Rows of the per-pair table W (``_forms``): P and Q of the five forms, kappa1 and kappa2, and for
+# a bracket also s and the sign of f at its lower end.
+_P, _Q, _KAPPA, _S, _UP = slice(0, 5), slice(5, 10), slice(10, 12), 12, 13
+
+
+def _forms(e1: Ellipses, e2: Ellipses) -> np.ndarray:
+    """Per pair: P and Q of U1, U2, V1, V2 and D, then kappa1 and kappa2 (rows of a (14, k) table
+    whose last two rows the brackets fill in)."""
+    W = np.empty((14, len(e1)))
+    for j, e in enumerate((e1, e2)):
+        a, b = e.semi_axes[:, 0], e.semi_axes[:, 1]
+        c, s = e.cos, e.sin
+        W[j] = a * c
+        W[5 + j] = a * s
+        W[2 + j] = -b * s
+        W[7 + j] = b * c
+        W[10 + j] = (b * b - a * a) / (a * b)
+    d = e1.centers - e2.centers
+    W[4] = d[:, 0]
+    W[9] = d[:, 1]
+    return W
+
+
+@functools.lru_cache(maxsize=8)
+def _grid(samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """The grid of normal angles and its (cos, sin): (samples,), (2, samples); read-only, cached."""
+    grid = np.linspace(0.0, 2.0 * np.pi, samples, endpoint=False)
+    cs = np.stack([np.cos(grid), np.sin(grid)])
+    grid.setflags(write=False)
+    cs.setflags(write=False)
+    return grid, cs
+
+
+def _grid_values(W: np.ndarray, samples: int) -> tuple[np.ndarray, float, np.ndarray]:
+    """Both bitangent functions of every pair on the grid: (grid, step, F), F (2, k, samples) with
+    the outer function in F[0] and the inner one in F[1]."""
+    grid, cs = _grid(samples)
+    k = W.shape[1]
+    L = (W[:10].reshape(2, 5 * k).T @ cs).reshape(5, k, samples)
+    U, V = L[0:2], L[2:4]
+    r = np.sqrt(U * U + V * V)
+    d = L[4] + r[0]
+    F = np.empty((2, k, samples))
+    np.subtract(d, r[1], out=F[0])
+    np.add(d, r[1], out=F[1])
+    return grid, grid[1] - grid[0], F
+
+
+def _values(W: np.ndarray, x: np.ndarray, deriv: bool = False):
+    """f = D + r1 + s r2 at angles x (m,) for brackets with table W (14, m); with deriv, (f, f')."""
+    ca, sa = np.cos(x), np.sin(x)
+    L = W[_P] * ca + W[_Q] * sa
+    U, V = L[0:2], L[2:4]
+    r = np.sqrt(U * U + V * V)
+    s = W[_S]
+    f = L[4] + r[0] + s * r[1]
     if not deriv:
-        return h
-    return h, -cx * sa + cy * ca + (b * b - a * a) * sp * cp / r
+        return f
+    dr = W[_KAPPA] * U * V / r
+    return f, W[9] * ca - W[4] * sa + dr[0] + s * dr[1]
 
 
-def _f(kind: int, p1, p2, alpha: np.ndarray, deriv=False):
-    """The bitangent function: h1 - h2 (outer) or h1(alpha) + h2(alpha + pi) (inner)."""
-    if kind == OUTER:
-        if not deriv:
-            return _h(p1, alpha) - _h(p2, alpha)
-        h1, d1 = _h(p1, alpha, True)
-        h2, d2 = _h(p2, alpha, True)
-        return h1 - h2, d1 - d2
-    if not deriv:
-        return _h(p1, alpha) + _h(p2, alpha + np.pi)
-    h1, d1 = _h(p1, alpha, True)
-    h2, d2 = _h(p2, alpha + np.pi, True)
-    return h1 + h2, d1 + d2
+def _refine(W, lo, hi, flo, fhi, iters=60):
+    """Safeguarded Newton on brackets [lo, hi] holding a sign change of f, from the secant of the
+    end values flo, fhi: (m,).
+
+    A Newton step is taken when it lands inside the bracket and is at most half the step before
+    last (rtsafe's rule, Numerical Recipes 9.4), otherwise the bracket is bisected; without the
+    second condition Newton can cycle between two points of a steep, strongly curved f (a thin
+    ellipse's tip) with a bracket that never shrinks. The sign of f(lo) (kept in W) stays that of
+    flo as lo moves: lo only ever moves to a point where f has lo's sign. A row leaves the working
+    arrays at its last step, so its answer does not depend on the other rows and the late
+    iterations run on the stragglers only.
+    """
+    x = lo + (hi - lo) * (flo / (flo - fhi))
+    W[_UP] = np.where(flo >= 0, 1.0, -1.0)
+    dx = dx_old = hi - lo
+    out = np.empty_like(x)
+    live = np.arange(len(x))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for _ in range(iters):
+            if not len(live):
+                return out
+            fx, dfx = _values(W, x, deriv=True)
+            left = fx * W[_UP] < 0  # the root is in [lo, x]
+            hi = np.where(left, x, hi)
+            lo = np.where(left, lo, x)
+            q = fx / dfx
+            newton = x - q
+            # False for a nan or infinite step too
+            ok = (newton >= lo) & (newton <= hi) & (np.abs(q) <= 0.5 * dx_old)
+            x_new = np.where(fx == 0, x, np.where(ok, newton, 0.5 * (lo + hi)))
+            dx_old, dx = dx, np.abs(x_new - x)
+            # Quadratic convergence: once a step is this small the next would be below rounding
+            # (x stays in its bracket, within [0, 2 pi]).
+            done = dx <= 1e-11 * np.maximum(1.0, x)
+            x = x_new
+            if done.any():
+                out[live[done]] = x[done]
+                keep = np.flatnonzero(~done)
+                live, x, lo, hi, dx, dx_old = (v[keep] for v in (live, x, lo, hi, dx, dx_old))
+                W = np.take(W, keep, axis=1)
+    out[live] = x
+    return out
 
 
-def _refine(kind, p1, p2, lo, hi, iters=60):
-    """Safeguarded Newton (bisection whenever a Newton step leaves the bracket) on paired brackets
-    [lo, hi] holding a sign change of f: (k,)."""
-    flo = _f(kind, p1, p2, lo)
-    x = 0.5 * (lo + hi)
-    for _ in range(iters):
-        fx, dfx = _f(kind, p1, p2, x, deriv=True)
-        left = (fx >= 0) != (flo >= 0)  # the root is in [lo, x]
-        hi = np.where(left, x, hi)
-        lo = np.where(left, lo, x)
-        flo = np.where(left, flo, fx)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            newton = x - fx / dfx
-        ok = np.isfinite(newton) & (newton >= lo) & (newton <= hi)
-        x_new = np.where(fx == 0, x, np.where(ok, newton, 0.5 * (lo + hi)))
-        # Quadratic convergence: once a step is this small the next would be below rounding.
-        done = np.abs(x_new - x) <= 1e-11 * np.maximum(1.0, np.abs(x))
-        x = x_new
-        if np.all(done):
-            break
-    return x
+def _dip_brackets(W, lo, hi, sgn, M, iters=36):
+    """Golden-section minimum of sgn f on [lo, hi] (brackets with table W); where it falls below 0
+    there are two roots between grid points that the grid's signs did not show. Returns
+    (xmin, f(xmin), dips).
 
-
-def _dip_brackets(kind, p1, p2, lo, hi, s, iters=36):
-    """Golden-section minimum of s f on [lo, hi] (paired); where it falls below 0 there are two
-    roots between grid points that the grid's signs did not show. Returns (xmin, dips)."""
+    A row stops at its first value below 0, or as soon as the curvature bound |f''| <= M proves
+    sgn f > 0 on its current bracket, where all its later golden-section points would lie: through
+    any two points x1, x2 of [lo, hi], f(x) >= line(x) - M/2 |x - x1| |x - x2|, and the line is
+    smallest at an end. Only the rows that neither dip nor clear run all ``iters`` steps.
+    """
     g = (np.sqrt(5.0) - 1.0) / 2.0
     x1 = hi - g * (hi - lo)
     x2 = lo + g * (hi - lo)
-    f1 = s * _f(kind, p1, p2, x1)
-    f2 = s * _f(kind, p1, p2, x2)
-    for _ in range(iters):
-        left = f1 < f2
-        # Keep [lo, x2] when f1 < f2 (new inner point left of x1), else [x1, hi].
-        hi = np.where(left, x2, hi)
-        lo = np.where(left, lo, x1)
-        xn = np.where(left, hi - g * (hi - lo), lo + g * (hi - lo))
-        fn = s * _f(kind, p1, p2, xn)
-        x1, x2, f1, f2 = (np.where(left, xn, x2), np.where(left, x1, xn),
-                          np.where(left, fn, f2), np.where(left, f1, fn))
-        if np.all(np.minimum(f1, f2) < 0):
-            break
-    xm = np.where(f1 < f2, x1, x2)
-    fm = np.minimum(f1, f2)
-    return xm, fm < 0
+    f1 = sgn * _values(W, x1)
+    f2 = sgn * _values(W, x2)
+    xm, fm, dips = np.empty_like(lo), np.empty_like(lo), np.zeros(len(lo), dtype=bool)
+    live = np.arange(len(lo))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for it in range(iters + 1):
+            fmin = np.minimum(f1, f2)
+            dipped = fmin < 0
+            slope = (f2 - f1) / (x2 - x1)
+            clear = (np.minimum(f1 - slope * (x1 - lo), f2 + slope * (hi - x2))
+                     > 0.5 * M * (hi - lo) ** 2)
+            stop = dipped | clear if it < iters else np.ones(len(live), dtype=bool)
+            if stop.any():
+                at = live[stop]
+                xm[at] = np.where(f1 < f2, x1, x2)[stop]
+                fm[at] = (sgn * fmin)[stop]
+                dips[at] = dipped[stop]
+                keep = np.flatnonzero(~stop)
+                if not len(keep):
+                    break
+                live, lo, hi, x1, x2, f1, f2, sgn, M = (
+                    v[keep] for v in (live, lo, hi, x1, x2, f1, f2, sgn, M))
+                W = np.take(W, keep, axis=1)
+            left = f1 < f2
+            # Keep [lo, x2] when f1 < f2 (new inner point left of x1), else [x1, hi].
+            hi = np.where(left, x2, hi)
+            lo = np.where(left, lo, x1)
+            xn = np.where(left, hi - g * (hi - lo), lo + g * (hi - lo))
+            fn = sgn * _values(W, xn)
+            x1, x2, f1, f2 = (np.where(left, xn, x2), np.where(left, x1, xn),
+                              np.where(left, fn, f2), np.where(left, f1, fn))
+    return xm, fm, dips
 
 
-def _roots(kind: int, e1: Ellipses, e2: Ellipses, samples: int):
-    """All roots alpha in [0, 2 pi) of the bitangent function, per pair: (pair index, alpha)."""
-    k = len(e1)
-    p1, p2 = _params(e1), _params(e2)
-    grid = np.linspace(0.0, 2.0 * np.pi, samples, endpoint=False)
-    step = grid[1] - grid[0]
-    f = _f(kind, p1, p2, np.broadcast_to(grid, (k, samples)))
-    # A pair whose function vanishes everywhere (identical ellipses) has no isolated roots.
-    scale = np.max(np.abs(f), axis=1)
-    amax1, amin1 = e1.semi_axes.max(axis=1), e1.semi_axes.min(axis=1)
-    amax2, amin2 = e2.semi_axes.max(axis=1), e2.semi_axes.min(axis=1)
-    degenerate = scale <= 1e-12 * np.maximum(amax1, amax2)
-    pos = f >= 0
-    nxt = np.roll(pos, -1, axis=1)
-    rows, cols = np.nonzero((pos != nxt) & ~degenerate[:, None])
-    lo = grid[cols]
-    hi = lo + step
-    # An interval whose end values share a sign may still hold two roots. Since h'' + h is the
-    # radius of curvature rho, |f''| <= rho1 + rho2 + |f| <= M below, and f departs from its
-    # linear interpolant by at most M step^2 / 8 inside an interval: only intervals whose smaller
-    # end value is within that of zero need a (golden-section) search for a dip through zero.
-    af = np.abs(f)
-    M = (amax1**2 / amin1 + amax2**2 / amin2 + amax1 + amax2
-         + np.hypot(e1.centers[:, 0] - e2.centers[:, 0], e1.centers[:, 1] - e2.centers[:, 1]))
-    near0 = np.minimum(af, np.roll(af, -1, axis=1)) <= (M * step * step / 8.0)[:, None]
-    drow, dcol = np.nonzero(near0 & (pos == nxt) & ~degenerate[:, None])
-    if len(drow):
-        s = np.where(pos[drow, dcol], 1.0, -1.0)
-        q1, q2 = tuple(v[drow] for v in p1), tuple(v[drow] for v in p2)
-        xm, dips = _dip_brackets(kind, q1, q2, grid[dcol], grid[dcol] + step, s)
-        if dips.any():
-            r, c, x = drow[dips], dcol[dips], xm[dips]
-            rows = np.concatenate([rows, r, r])
-            lo = np.concatenate([lo, grid[c], x])
-            hi = np.concatenate([hi, x, grid[c] + step])
-    if len(rows) == 0:
-        return np.zeros(0, dtype=int), np.zeros(0)
-    alpha = _refine(kind, tuple(v[rows] for v in p1), tuple(v[rows] for v in p2), lo, hi)
-    return rows, np.mod(alpha, 2.0 * np.pi)
+def _lines(e1: Ellipses, e2: Ellipses, W: np.ndarray, kind, rows, lo, hi, flo, fhi) -> Bitangents:
+    """The common tangents of the brackets: pair ``rows``, ``kind``, [lo, hi] with f(lo) = flo and
+    f(hi) = fhi of opposite signs.
+
+    At the root the support point of ellipse k for its normal has, in the local frame, the
+    coordinates (a^2 cos psi, b^2 sin psi) / r = (a U, b V) / r, so its anomaly phi is atan2(V, U)
+    (cos phi = U / r, sin phi = V / r); in the world it is c + R(theta) (a U, b V) / r, and the
+    columns of R(theta) scaled by a and b are U's and V's coefficients. On an inner line ellipse
+    2's normal is -n: its U2, V2 change sign.
+    """
+    Wr = np.take(W, rows, axis=1)
+    s = _SIGN[kind]
+    Wr[_S] = s
+    alpha = np.mod(_refine(Wr, lo, hi, flo, fhi), 2.0 * np.pi)
+    P, Q = Wr[_P], Wr[_Q]
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    U, V = P[:2] * ca + Q[:2] * sa, P[2:4] * ca + Q[2:4] * sa
+    U[1] *= -s
+    V[1] *= -s
+    r = np.sqrt(U * U + V * V)
+    xy = np.stack([U * P[:2] + V * P[2:4], U * Q[:2] + V * Q[2:4]], axis=-1) / r[..., None]
+    phi = np.arctan2(V, U)
+    return Bitangents(rows.astype(int), kind.astype(int), alpha, phi[0], phi[1],
+                      e1.centers[rows] + xy[0], e2.centers[rows] + xy[1])
 
 
 def bitangents(e1: Ellipses, e2: Ellipses, samples: int = 32) -> Bitangents:
@@ -250,17 +340,44 @@ def bitangents(e1: Ellipses, e2: Ellipses, samples: int = 32) -> Bitangents:
     """
     if len(e1) != len(e2):
         raise ValueError("bitangents takes paired ellipses of the same length")
-    out = []
-    for kind in (OUTER, INNER):
-        rows, alpha = _roots(kind, e1, e2, samples)
-        a1, a2 = e1.take(rows), e2.take(rows)
-        alpha2 = alpha if kind == OUTER else alpha + np.pi
-        phi1 = support_anomaly(a1, alpha)
-        phi2 = support_anomaly(a2, alpha2)
-        out.append((rows, np.full(len(rows), kind), alpha, phi1, phi2, _point(a1, phi1), _point(a2, phi2)))
-    cat = [np.concatenate([o[i] for o in out]) for i in range(7)]
-    return Bitangents(cat[0].astype(int), cat[1].astype(int), cat[2], cat[3], cat[4],
-                      cat[5].reshape(-1, 2), cat[6].reshape(-1, 2))
+    W = _forms(e1, e2)
+    grid, step, F = _grid_values(W, samples)
+    # A pair whose function vanishes everywhere (identical ellipses) has no isolated roots.
+    amax1, amin1 = e1.semi_axes.max(axis=1), e1.semi_axes.min(axis=1)
+    amax2, amin2 = e2.semi_axes.max(axis=1), e2.semi_axes.min(axis=1)
+    live = (np.max(np.abs(F), axis=2) > 1e-12 * np.maximum(amax1, amax2))[..., None]
+    pos = F >= 0
+    nxt = np.roll(pos, -1, axis=2)
+    kind, rows, cols = np.nonzero((pos != nxt) & live)
+    lo = grid[cols]
+    hi = lo + step
+    flo, fhi = F[kind, rows, cols], F[kind, rows, (cols + 1) % samples]
+    # An interval whose end values share a sign may still hold two roots. Since h'' + h is the
+    # radius of curvature rho, |f''| <= rho1 + rho2 + |f| <= M below, and f departs from its
+    # linear interpolant by at most M step^2 / 8 inside an interval: only intervals whose smaller
+    # end value is within that of zero need a (golden-section) search for a dip through zero.
+    af = np.abs(F)
+    M = (amax1**2 / amin1 + amax2**2 / amin2 + amax1 + amax2
+         + np.hypot(e1.centers[:, 0] - e2.centers[:, 0], e1.centers[:, 1] - e2.centers[:, 1]))
+    near0 = np.minimum(af, np.roll(af, -1, axis=2)) <= (M * step * step / 8.0)[:, None]
+    dkind, drow, dcol = np.nonzero(near0 & (pos == nxt) & live)
+    if len(drow):
+        sgn = np.where(pos[dkind, drow, dcol], 1.0, -1.0)
+        Wd = np.take(W, drow, axis=1)
+        Wd[_S] = _SIGN[dkind]
+        xm, fm, dips = _dip_brackets(Wd, grid[dcol], grid[dcol] + step, sgn, M[drow])
+        if dips.any():
+            k, r, c, x, y = dkind[dips], drow[dips], dcol[dips], xm[dips], fm[dips]
+            # Two brackets each: [grid point, xm] and [xm, next grid point].
+            kind = np.concatenate([kind, k, k])
+            rows = np.concatenate([rows, r, r])
+            lo = np.concatenate([lo, grid[c], x])
+            hi = np.concatenate([hi, x, grid[c] + step])
+            flo = np.concatenate([flo, F[k, r, c], y])
+            fhi = np.concatenate([fhi, y, F[k, r, (c + 1) % samples]])
+            order = np.argsort(kind, kind="stable")  # outer lines first
+            kind, rows, lo, hi, flo, fhi = (v[order] for v in (kind, rows, lo, hi, flo, fhi))
+    return _lines(e1, e2, W, kind, rows, lo, hi, flo, fhi)
 
 
 def pairwise_bitangents(e: Ellipses, samples: int = 32, chunk: int = 4096, check=None):
@@ -478,24 +595,11 @@ def sign_change_bitangents(e1: Ellipses, e2: Ellipses, samples: int = 32) -> tup
     """
     if len(e1) != len(e2):
         raise ValueError("sign_change_bitangents takes paired ellipses of the same length")
-    k = len(e1)
-    grid = np.linspace(0.0, 2.0 * np.pi, samples, endpoint=False)
-    step = grid[1] - grid[0]
-    p1, p2 = _params(e1), _params(e2)
-    out, counts = [], []
-    for kind in (OUTER, INNER):
-        f = _f(kind, p1, p2, np.broadcast_to(grid, (k, samples)))
-        pos = f >= 0
-        rows, cols = np.nonzero(pos != np.roll(pos, -1, axis=1))
-        lo = grid[cols]
-        alpha = np.mod(_refine(kind, tuple(v[rows] for v in p1), tuple(v[rows] for v in p2), lo, lo + step),
-                       2.0 * np.pi) if len(rows) else np.zeros(0)
-        counts.append(np.bincount(rows, minlength=k))
-        a1, a2 = e1.take(rows), e2.take(rows)
-        phi1 = support_anomaly(a1, alpha)
-        phi2 = support_anomaly(a2, alpha if kind == OUTER else alpha + np.pi)
-        out.append((rows, np.full(len(rows), kind), alpha, phi1, phi2, _point(a1, phi1), _point(a2, phi2)))
-    cat = [np.concatenate([o[i] for o in out]) for i in range(7)]
-    bt = Bitangents(cat[0].astype(int), cat[1].astype(int), cat[2], cat[3], cat[4],
-                    cat[5].reshape(-1, 2), cat[6].reshape(-1, 2))
-    return bt, (counts[0] == 2) & (counts[1] == 2)
+    W = _forms(e1, e2)
+    grid, step, F = _grid_values(W, samples)
+    pos = F >= 0
+    change = pos != np.roll(pos, -1, axis=2)
+    kind, rows, cols = np.nonzero(change)
+    bt = _lines(e1, e2, W, kind, rows, grid[cols], grid[cols] + step, F[kind, rows, cols],
+                F[kind, rows, (cols + 1) % samples])
+    return bt, np.all(np.count_nonzero(change, axis=2) == 2, axis=0)
