@@ -741,6 +741,18 @@ def _wall_bounds(p_lo: np.ndarray, p_hi: np.ndarray, dirs: np.ndarray, bounds, t
     return out
 
 
+def _support_parts(p, alpha: np.ndarray):
+    """The support function h(alpha) = c . n(alpha) + r(alpha) of paired ellipses p
+    (tangents._params) in parts, with their derivatives: (c . n, r, d(c . n)/d alpha, dr/d alpha).
+    r = |(a cos psi, b sin psi)|, psi = alpha - theta, is unchanged by alpha -> alpha + pi, so
+    h(alpha + pi) = -c . n + r and its derivative -d(c . n) + dr come from the same parts."""
+    cx, cy, a, b, th = p
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    cp, sp = np.cos(alpha - th), np.sin(alpha - th)
+    r = np.sqrt((a * cp) ** 2 + (b * sp) ** 2)
+    return cx * ca + cy * sa, r, cy * ca - cx * sa, (b * b - a * a) * sp * cp / r
+
+
 def _tangent_wall_bounds(p_lo: np.ndarray, p_hi: np.ndarray, cuts: np.ndarray, bounds,
                          tol: float) -> list[np.ndarray]:
     """:func:`_wall_bounds` for the two families of rays along a cover's tangent lines: directions
@@ -989,10 +1001,11 @@ class _Sight:
             x = roots.ravel()
             # one step: the lines move by about delta / |g'| (~1e-12 rad), so the step's own error,
             # of the order of that squared, is far below the angles' rounding
-            h1, d1 = tangents._h(pi_, x, True)
-            h2, d2 = tangents._h(pk, np.where(inner, x + np.pi, x), True)
-            g = np.where(inner, h1 + h2 - delta, h1 - h2 + delta)
-            dg = np.where(inner, d1 + d2, d1 - d2)
+            cn1, r1, dcn1, dr1 = _support_parts(pi_, x)
+            cn2, r2, dcn2, dr2 = _support_parts(pk, x)
+            # h_k(x + pi) = -c_k . n(x) + r_k(x): the inner function from the same evaluation
+            g = np.where(inner, cn1 + r1 - cn2 + r2 - delta, cn1 + r1 - cn2 - r2 + delta)
+            dg = np.where(inner, dcn1 + dr1 - dcn2 + dr2, dcn1 + dr1 - dcn2 - dr2)
             with np.errstate(divide="ignore", invalid="ignore"):
                 x = x - g / dg
             moved = np.abs(x - roots.ravel()).reshape(-1, 4).max(axis=1)
@@ -1016,8 +1029,10 @@ class _Sight:
         delta = np.repeat(self.delta[idx[blk]], 4)
         mf = mids.ravel()
         pi_ = tuple(np.full(4 * m, v[i]) for v in self.params)
-        hi_ = tangents._h(pi_, mf)
-        meets = (hi_ < tangents._h(pk, mf) - delta) & (hi_ > delta - tangents._h(pk, mf + np.pi))
+        cn1, r1, _, _ = _support_parts(pi_, mf)
+        cn2, r2, _, _ = _support_parts(pk, mf)
+        hi_ = cn1 + r1
+        meets = (hi_ < cn2 + r2 - delta) & (hi_ > delta + cn2 - r2)  # h_k(mf + pi) = -cn2 + r2
         ci = self.covers.take(np.zeros(4 * m, dtype=int) + i)
         p = _boundary_points(ci, tangents.support_anomaly(ci, mf))
         t = np.stack([-np.sin(mf), np.cos(mf)], axis=1)
