@@ -18,7 +18,9 @@ The checks, per world (a planner that passes them is one the harness can judge f
 - goal: a run judged a success ends inside the goal radius;
 - unreachable: on a world whose goal is known to be unreachable (``"expected": "no_solution"``)
   the run is not a success;
-- determinism: the same seed gives the same status and the identical path a second time.
+- determinism: the same seed gives the same status and the identical path a second time; a run
+  whose trace says the clock stopped it (``"reproducible": false``) is retried with
+  :data:`RETRY_BUDGET_FACTOR` times the budget, and must then end by itself.
 
 Budgets: a planner with an ``iterations`` parameter (the OMPL ones) runs iteration-terminated
 (:data:`ITERATIONS`, within :data:`ITERATION_BUDGET` seconds), as ``bench run --budget-iterations``
@@ -58,6 +60,14 @@ EXACT_RTOL = 2e-11
 SHRINK, POLYGON_SIDES = 1e-4, 720
 
 _PROTOCOL = (("name", str), ("description", str), ("stochastic", bool), ("version", str))
+
+
+RETRY_BUDGET_FACTOR = 10  # the determinism check's second try, for runs the clock stopped
+
+
+def _reproducible(result: PlanResult) -> bool:
+    """Whether the planner's trace does not say that the clock stopped the run."""
+    return (result.trace or {}).get("reproducible", True) is not False
 
 
 @dataclass(frozen=True)
@@ -143,7 +153,7 @@ def check_world(name: str, world: World, registry=None, seed: int = SEED) -> lis
         fail("protocol", problem)
     params, budget = run_settings(cls)
 
-    def plan_once() -> PlanResult | str:
+    def plan_once(budget: float = budget) -> PlanResult | str:
         try:
             planner = registry.create(name, world, params)
         except Exception as e:  # noqa: BLE001 - a plugin's bug is a finding, not a crash of the check
@@ -185,6 +195,18 @@ def check_world(name: str, world: World, registry=None, seed: int = SEED) -> lis
     second = plan_once()
     if isinstance(second, str):
         return fail("determinism", f"second run with the same seed: {second}")
+    if not (_reproducible(first) and _reproducible(second)):
+        # A run its planner says the clock stopped (trace "reproducible": False, e.g. a loaded
+        # machine made it reach its CPU budget before its iteration count) cannot repeat itself:
+        # both runs again with RETRY_BUDGET_FACTOR times the budget, to end on their own.
+        first, second = plan_once(budget * RETRY_BUDGET_FACTOR), plan_once(budget * RETRY_BUDGET_FACTOR)
+        for run in (first, second):
+            if isinstance(run, str):
+                return fail("determinism", f"run with the same seed and a larger budget: {run}")
+        if not (_reproducible(first) and _reproducible(second)):
+            return fail("determinism", f"its trace says a run with {budget * RETRY_BUDGET_FACTOR:g} s was stopped "
+                                       "by the clock ('reproducible': false), so the same seed cannot be checked")
+        path = np.asarray(first.path, dtype=float)
     again = np.asarray(second.path, dtype=float)
     if second.status != first.status:
         fail("determinism", f"same seed, different status: {first.status} then {second.status}")

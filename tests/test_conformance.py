@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from bench import conformance
-from bench.conformance import Finding, check_planner, check_world
+from bench.conformance import BUDGET, Finding, check_planner, check_world
 from bench.planner import PlanResult
 from bench.registry import Registry
 from bench.world import load_world, parse_world
@@ -82,10 +82,39 @@ class NoVersion(Straight):
     version = None
 
 
+class ClockStopped(Straight):
+    """Like ACO or MPSO on a loaded machine: with the contract's budget the clock stops it first
+    (a different path each call, trace "reproducible": false); with ten times the budget it ends
+    on its iteration count, the same path for the same seed."""
+
+    name = "clock_stopped"
+    stochastic = True
+    calls = 0
+
+    def plan(self, world, seed, budget):
+        type(self).calls += 1
+        if budget < 2 * BUDGET:
+            return PlanResult(fault_planners.straight(world, 2 + type(self).calls), "success", 0.0,
+                              {"reproducible": False})
+        return PlanResult(fault_planners.straight(world, 3), "success", 0.0, {"reproducible": True})
+
+
+class AlwaysClockStopped(Flaky):
+    """Says every run was stopped by the clock, whatever the budget."""
+
+    name = "always_clock_stopped"
+    stochastic = True
+
+    def plan(self, world, seed, budget):
+        r = super().plan(world, seed, budget)
+        return PlanResult(r.path, r.status, 0.0, {"reproducible": False})
+
+
 @pytest.fixture
 def faulty():
     r = Registry(builtin=False, entry_points=False)
-    for cls in (Straight, Raise, WrongStart, NotAResult, Flaky, Teleport, NoVersion):
+    for cls in (Straight, Raise, WrongStart, NotAResult, Flaky, Teleport, NoVersion, ClockStopped,
+                AlwaysClockStopped):
         r.register(cls.name, f"{__name__}:{cls.__name__}")
     return r
 
@@ -121,6 +150,12 @@ def test_each_check_fails_on_its_fault(faulty, empty_world, walled_world):
     assert checks(check_world("teleport", empty_world, faulty)) == ["collision"]
     assert checks(check_world("flaky", empty_world, faulty)) == ["determinism"]
     assert checks(check_world("no_version", empty_world, faulty)) == ["protocol"]
+
+
+def test_a_run_the_clock_stopped_is_checked_again_with_a_larger_budget(faulty, empty_world):
+    assert check_world("clock_stopped", empty_world, faulty) == []
+    (f,) = check_world("always_clock_stopped", empty_world, faulty)
+    assert f.check == "determinism" and "'reproducible': false" in f.message
 
 
 def test_unreachable_goal_claimed_reached(faulty):
