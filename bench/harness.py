@@ -23,7 +23,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import multiprocessing as mp
 import os
 import platform
 import resource
@@ -43,6 +42,7 @@ from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
+import bench
 from bench import __version__
 from bench.errors import NavbenchError as CLIError
 from bench.experiment import Experiment, check_seeds
@@ -494,70 +494,19 @@ class _Worker:
         self.conn.close()
 
 
-# What every worker imports, loaded once in the template process that workers are forked from
-# (multiprocessing's forkserver) instead of once per worker. Only navbench's core and numpy: a
-# planner's module (a plugin's may crash or hang on import) is imported by each worker, where a
-# failure is that worker's; scipy is imported where it is used, so a planner that does not need
-# it does not wait for it.
-TEMPLATE_PRELOAD = ("numpy", "bench.harness", "bench.metrics")
-_template_started_with: list = []  # the (environment, stdout, stderr) the running template inherited
+# The template's preload list and its start live in the package's __init__ (which imports
+# nothing heavy), so that `bench run` starts it before the client imports numpy.
+TEMPLATE_PRELOAD = bench.TEMPLATE_PRELOAD
+_inherited_state = bench._inherited_state
 # executors of this process: a template is replaced only while none of them has live workers
 # (its workers end with it: they watch their parent, and do not keep it alive)
 _executors: weakref.WeakSet = weakref.WeakSet()
-_old_templates: list[int] = []  # replaced templates not yet reaped
-
-
-def _inherited_state() -> tuple:
-    """What a forked worker inherits from the template rather than from the client at the time
-    it starts: the environment and the files behind fds 1 and 2 (sys.path, the working folder
-    and the main module are sent with each worker)."""
-    fds = []
-    for fd in (1, 2):
-        try:
-            st = os.fstat(fd)
-            fds.append((st.st_dev, st.st_ino))
-        except OSError:
-            fds.append(None)
-    return (dict(os.environ), *fds)
 
 
 def _template_context(start_method: str | None):
-    """The multiprocessing context workers start from: ``forkserver`` with
-    :data:`TEMPLATE_PRELOAD` where the platform has it (a fresh template when the environment
-    or the output files changed since the running one was started), else ``spawn``. Never
-    ``fork``: a worker must not inherit the client's OMPL generator or threads."""
-    method = start_method or ("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
-    ctx = mp.get_context(method)
-    if method != "forkserver":
-        return ctx
-    state = _inherited_state()
-    try:
-        from multiprocessing import forkserver
-
-        fs = forkserver._forkserver
-        with fs._lock:
-            busy = any(ex.workers for ex in list(_executors))
-            if fs._forkserver_pid is not None and _template_started_with != [state] and not busy:
-                # closing its keep-alive pipe ends the old template (reaped below, later)
-                os.close(fs._forkserver_alive_fd)
-                _old_templates.append(fs._forkserver_pid)
-                fs._forkserver_alive_fd = fs._forkserver_pid = fs._forkserver_address = None
-        for pid in list(_old_templates):
-            try:
-                if os.waitpid(pid, os.WNOHANG)[0]:
-                    _old_templates.remove(pid)
-            except ChildProcessError:
-                _old_templates.remove(pid)
-        # not "__main__" (multiprocessing's default): `python -m bench`'s main module runs the
-        # command when imported; each worker sets up the main module as spawn did
-        ctx.set_forkserver_preload(list(TEMPLATE_PRELOAD))
-        started = fs._forkserver_pid is None
-        fs.ensure_running()  # returns at once; the template imports while the client goes on
-        if started or not _template_started_with:
-            _template_started_with[:] = [state]
-    except (ImportError, AttributeError, OSError, ValueError):
-        return mp.get_context("spawn")
-    return ctx
+    """:func:`bench.template_context`, a running template kept while any executor of this
+    process has live workers forked from it."""
+    return bench.template_context(start_method, busy=any(ex.workers for ex in list(_executors)))
 
 
 class LocalExecutor:

@@ -464,3 +464,23 @@ def test_run_report_dash_is_refused_because_stdout_carries_the_table(tmp_path, c
     assert main(["run", EMPTY, "--planners", "optimal", "--db", str(tmp_path / "r.sqlite"), "--report", "-"]) == 2
     assert "--report -: the report is a file here" in capsys.readouterr().err
     assert not (tmp_path / "r.sqlite").exists() and not (ROOT / "-").exists()
+
+
+@pytest.mark.parametrize(("extra", "early"), [([], True), (["--executor", "dask"], False)])
+def test_bench_run_starts_the_worker_template_before_it_loads_anything(monkeypatch, tmp_path, extra, early):
+    # the template's imports then overlap the client's own (numpy, the worlds) instead of following them
+    import bench
+    import bench.commands.run as run_cmd
+    from bench.cli import CLIError
+
+    events = []
+    monkeypatch.setattr(bench, "template_context", lambda *a, **k: events.append("template"))
+
+    def build_experiment(args):
+        events.append("build")
+        raise CLIError("stop here")
+
+    monkeypatch.setattr(run_cmd, "build_experiment", build_experiment)
+    world = write_world(tmp_path, "w.json", minimal_doc())
+    assert main(["run", str(world), "--planners", "dummy_target", "--db", str(tmp_path / "r.sqlite"), *extra]) == 2
+    assert events == (["template", "build"] if early else ["build"])

@@ -64,6 +64,12 @@ def run(args) -> int:
         from bench.cli import CLIError
 
         raise CLIError("--report -: the report is a file here; give a PATH (`bench report -o -` writes to stdout)")
+    if args.executor == "local" and not getattr(args, "scheduler", None):
+        import bench
+
+        # the worker template starts importing now, beside this process's own imports (numpy
+        # first) and the worlds' loading, instead of after them
+        bench.template_context()
     registry, exp = build_experiment(args)
     db = database(args)
 
