@@ -48,6 +48,7 @@ __all__ = [
     "length_scale",
     "min_enclosing_ellipse",
     "nearest_cover_distance",
+    "nearest_cover_distances",
     "path_collides",
     "path_length",
     "polyline_in_bounds",
@@ -296,6 +297,8 @@ def _closest_local(x: np.ndarray, y: np.ndarray, a: np.ndarray, b: np.ndarray):
     x, y, a, b = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, a, b)))
     sx = np.where(x < 0, -1.0, 1.0)
     sy = np.where(y < 0, -1.0, 1.0)
+    shape = x.shape
+    x, y, a, b = (v.reshape(-1) for v in (x, y, a, b))  # flat: the iteration indexes points
     px, py = np.abs(x), np.abs(y)
     # Work with the major axis along x; swap where it is not.
     swap = b > a
@@ -312,30 +315,38 @@ def _closest_local(x: np.ndarray, y: np.ndarray, a: np.ndarray, b: np.ndarray):
         lo = np.maximum(BY, AX - D)
         hi = np.maximum(np.hypot(AX, BY), lo)
         s = lo.copy()
-        todo = ~special & (hi > lo)
-
-        def F(s_):
-            g1 = AX / (s_ + D)
-            g2 = BY / s_
-            return g1 * g1 + g2 * g2 - 1.0, g1, g2
-
+        # Only the points still iterating are carried (each point's arithmetic is its own, so
+        # the result is the same as iterating all of them in place).
+        act = np.flatnonzero(~special & (hi > lo))
+        lo, hi, s_, ax, by, dd = lo[act], hi[act], s[act], AX[act], BY[act], D[act]
         for _ in range(200):
-            if not todo.any():
+            if not len(act):
                 break
-            f, g1, g2 = F(s)
-            df = -2.0 * (g1 * g1 / (s + D) + g2 * g2 / s)
+            sd = s_ + dd
+            g1 = ax / sd
+            g2 = by / s_
+            g1 *= g1
+            g2 *= g2
+            f = g1 + g2 - 1.0  # F(s) = (A X / (s + D))^2 + (B Y / s)^2 - 1
+            df = -2.0 * (g1 / sd + g2 / s_)
             # F >= 0 at s (s never passes the root), so s is a lower bound.
-            newton = np.where((df < 0) & (f > 0), s - f / df, s)
+            newton = np.where((df < 0) & (f > 0), s_ - f / df, s_)
             mid = np.sqrt(lo * hi)
-            fm, _, _ = F(mid)
-            lo = np.where(fm >= 0, np.maximum(lo, mid), lo)
-            hi = np.where(fm < 0, np.minimum(hi, mid), hi)
-            s_new = np.clip(np.maximum(newton, lo), lo, hi)
-            s_new = np.where(todo, s_new, s)
-            lo = np.where(todo, np.maximum(lo, s_new), lo)
-            done = (s_new - s <= 4e-16 * s_new) & (f <= 1e-15) | (hi - lo <= 4e-16 * hi)
-            s = s_new
-            todo = todo & ~done
+            m1 = ax / (mid + dd)
+            m2 = by / mid
+            above = m1 * m1 + m2 * m2 - 1.0 >= 0  # F(mid) >= 0: the root is above mid
+            lo = np.where(above, np.maximum(lo, mid), lo)
+            hi = np.where(above, hi, np.minimum(hi, mid))
+            s_new = np.minimum(np.maximum(newton, lo), hi)
+            lo = np.maximum(lo, s_new)
+            done = (s_new - s_ <= 4e-16 * s_new) & (f <= 1e-15) | (hi - lo <= 4e-16 * hi)
+            s[act] = s_new
+            if done.any():
+                keep = ~done
+                act, lo, hi, s_ = act[keep], lo[keep], hi[keep], s_new[keep]
+                ax, by, dd = ax[keep], by[keep], dd[keep]
+            else:
+                s_ = s_new
         qx = A * A * X / (s + D)
         qy = np.where(Y > 0, B * B * Y / s, 0.0)
         sqx = np.where(D > 0, A * AX / D, 0.0)
@@ -345,7 +356,7 @@ def _closest_local(x: np.ndarray, y: np.ndarray, a: np.ndarray, b: np.ndarray):
     # On the major axis beyond the special region the closest point is the vertex (A, 0).
     qx = np.where(on_axis & ~special, A, qx)
     qx, qy = np.where(swap, qy, qx), np.where(swap, qx, qy)
-    return qx * sx, qy * sy
+    return qx.reshape(shape) * sx, qy.reshape(shape) * sy
 
 
 def closest_boundary_points(points, ellipses: Ellipses) -> np.ndarray:
@@ -379,29 +390,72 @@ def nearest_cover_distance(points, ellipses: Ellipses, chunk: int = 100_000):
     m, n = len(p), len(ellipses)
     if n == 0:
         return np.full(m, np.inf), np.full(m, -1, dtype=int)
-    amax = ellipses.semi_axes.max(axis=1)
-    amin = ellipses.semi_axes.min(axis=1)
+    prep = _NearestPrep(ellipses, m)
     best = np.empty(m)
     which = np.empty(m, dtype=int)
-    indexed = n > 64 and m > 64
-    if indexed:
-        from scipy.spatial import cKDTree
+    for i in range(0, m, prep.step(chunk)):
+        pc = p[i : i + prep.step(chunk)]
+        rows, cols, loc, a, b = prep.candidates(pc)
+        qx, qy = _closest_local(loc[:, 0], loc[:, 1], a, b)
+        best[i : i + len(pc)], which[i : i + len(pc)] = _nearest_of(len(pc), rows, cols, loc, a, b, qx, qy)
+    return best, which
 
-        tree = cKDTree(ellipses.centers)
-        # Ellipses much larger than the typical one would inflate every search radius; they
-        # are paired with every point instead.
-        big = amax > 4.0 * np.median(amax)
-        big_idx = np.flatnonzero(big)
-        small_amax = float(amax[~big].max()) if (~big).any() else 0.0
-    step = max(1, chunk // n) if not indexed else max(1, chunk // 64)
-    for i in range(0, m, step):
-        pc = p[i : i + step]
-        if not indexed:
+
+def nearest_cover_distances(queries, chunk: int = 100_000) -> list[tuple[np.ndarray, np.ndarray]]:
+    """:func:`nearest_cover_distance` of several (points, ellipses) queries at once, each answer
+    identical to its own call: the candidate pairs of all queries share one exact solve, which
+    costs a fixed number of array operations per call, not per pair."""
+    queries = [(_points(q), e) for q, e in queries]
+    if any(len(e) == 0 or len(q) * max(len(e), 64) > chunk for q, e in queries):
+        return [nearest_cover_distance(q, e, chunk) for q, e in queries]
+    parts = [(len(q), *_NearestPrep(e, len(q)).candidates(q)) for q, e in queries]
+    loc = np.concatenate([pt[3] for pt in parts])
+    a = np.concatenate([pt[4] for pt in parts])
+    b = np.concatenate([pt[5] for pt in parts])
+    qx, qy = _closest_local(loc[:, 0], loc[:, 1], a, b)
+    out, k = [], 0
+    for m, rows, cols, loc_i, a_i, b_i in parts:
+        sl = slice(k, k + len(rows))
+        out.append(_nearest_of(m, rows, cols, loc_i, a_i, b_i, qx[sl], qy[sl]))
+        k += len(rows)
+    return out
+
+
+class _NearestPrep:
+    """The per-ellipse-set part of :func:`nearest_cover_distance`: bounds, and the k-d tree of
+    the centres when there are many ellipses and many points."""
+
+    def __init__(self, ellipses: Ellipses, m: int):
+        n = len(ellipses)
+        self.ellipses = ellipses
+        self.n = n
+        self.amax = ellipses.semi_axes.max(axis=1)
+        self.amin = ellipses.semi_axes.min(axis=1)
+        self.indexed = n > 64 and m > 64
+        if self.indexed:
+            from scipy.spatial import cKDTree
+
+            self.tree = cKDTree(ellipses.centers)
+            # Ellipses much larger than the typical one would inflate every search radius; they
+            # are paired with every point instead.
+            big = self.amax > 4.0 * np.median(self.amax)
+            self.big_idx = np.flatnonzero(big)
+            self.small_amax = float(self.amax[~big].max()) if (~big).any() else 0.0
+
+    def step(self, chunk: int) -> int:
+        return max(1, chunk // self.n) if not self.indexed else max(1, chunk // 64)
+
+    def candidates(self, pc: np.ndarray):
+        """Candidate (point row, ellipse) pairs of the points ``pc``, each point in its
+        ellipse's frame, and that ellipse's semi-axes: rows, cols, loc (k, 2), a, b."""
+        ellipses, amax, amin = self.ellipses, self.amax, self.amin
+        if not self.indexed:
             dc = np.linalg.norm(pc[:, None, :] - ellipses.centers[None, :, :], axis=-1)
             lower = dc - amax[None, :]
             upper = np.min(dc - amin[None, :], axis=1)
             cand_rows, cand_cols = np.nonzero(lower <= upper[:, None] + 1e-12 * (dc + amax[None, :]))
         else:
+            tree, n, big_idx = self.tree, self.n, self.big_idx
             # Upper bound from the few nearest centres, then every ellipse whose lower bound
             # |p - c| - a_max can beat it: those centres lie within upper + a_max of p.
             dk, jk = tree.query(pc, k=min(n, 8))
@@ -411,7 +465,7 @@ def nearest_cover_distance(points, ellipses: Ellipses, chunk: int = 100_000):
                 dbig = np.linalg.norm(pc[:, None, :] - ellipses.centers[None, big_idx, :], axis=-1)
                 upper = np.minimum(upper, np.min(dbig - amin[big_idx][None, :], axis=1))
             # The pads are relative (to the lengths compared), so that no world scale loses a candidate.
-            lists = tree.query_ball_point(pc, np.maximum(upper + small_amax, 0.0) * (1.0 + 1e-9)
+            lists = tree.query_ball_point(pc, np.maximum(upper + self.small_amax, 0.0) * (1.0 + 1e-9)
                                          + 1e-12 * np.abs(pc).max(axis=1))
             counts = np.fromiter((len(x) for x in lists), dtype=np.int64, count=len(pc))
             rows = np.repeat(np.arange(len(pc)), counts)
@@ -425,20 +479,21 @@ def nearest_cover_distance(points, ellipses: Ellipses, chunk: int = 100_000):
             cand_rows, cand_cols = rows[keep], cols[keep]
         sub = ellipses.take(cand_cols)
         loc = _local_pairs(pc[cand_rows], sub)
-        a, b = sub.semi_axes[:, 0], sub.semi_axes[:, 1]
-        qx, qy = _closest_local(loc[:, 0], loc[:, 1], a, b)
-        d = np.hypot(loc[:, 0] - qx, loc[:, 1] - qy)
-        d = np.where((loc[:, 0] / a) ** 2 + (loc[:, 1] / b) ** 2 < 1.0, -d, d)
-        blk = np.full(len(pc), np.inf)
-        blk_idx = np.full(len(pc), -1, dtype=int)
-        order = np.lexsort((d, cand_rows))
-        rows_sorted = cand_rows[order]
-        first = np.r_[True, rows_sorted[1:] != rows_sorted[:-1]]
-        blk[rows_sorted[first]] = d[order][first]
-        blk_idx[rows_sorted[first]] = cand_cols[order][first]
-        best[i : i + step] = blk
-        which[i : i + step] = blk_idx
-    return best, which
+        return cand_rows, cand_cols, loc, sub.semi_axes[:, 0], sub.semi_axes[:, 1]
+
+
+def _nearest_of(m: int, cand_rows, cand_cols, loc, a, b, qx, qy) -> tuple[np.ndarray, np.ndarray]:
+    """Per point of m, the smallest signed distance over its candidate pairs and that ellipse."""
+    d = np.hypot(loc[:, 0] - qx, loc[:, 1] - qy)
+    d = np.where((loc[:, 0] / a) ** 2 + (loc[:, 1] / b) ** 2 < 1.0, -d, d)
+    blk = np.full(m, np.inf)
+    blk_idx = np.full(m, -1, dtype=int)
+    order = np.lexsort((d, cand_rows))
+    rows_sorted = cand_rows[order]
+    first = np.r_[True, rows_sorted[1:] != rows_sorted[:-1]]
+    blk[rows_sorted[first]] = d[order][first]
+    blk_idx[rows_sorted[first]] = cand_cols[order][first]
+    return blk, blk_idx
 
 
 def _pairwise_unit_segments(p0: np.ndarray, p1: np.ndarray, ellipses: Ellipses):

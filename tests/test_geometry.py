@@ -588,3 +588,87 @@ def test_min_enclosing_ellipse_memory_is_linear_in_the_vertices(monkeypatch):
     monkeypatch.setattr(g, "CORE_SET_SIZE", 10**6)
     c2, semi2, _ = g.min_enclosing_ellipse(P[idx])
     assert np.allclose(c, c2, rtol=1e-7) and np.allclose(semi, semi2, rtol=1e-7)
+
+
+def _closest_local_in_place(x, y, a, b):
+    """The closest-point iteration as it was before it carried only the points still
+    iterating (every point updated in place each round): the reference it must equal bit for bit."""
+    x, y, a, b = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, a, b)))
+    sx, sy = np.where(x < 0, -1.0, 1.0), np.where(y < 0, -1.0, 1.0)
+    px, py = np.abs(x), np.abs(y)
+    swap = b > a
+    A, B = np.where(swap, b, a), np.where(swap, a, b)
+    X, Y = np.where(swap, py, px), np.where(swap, px, py)
+    D = A * A - B * B
+    AX, BY = A * X, B * Y
+    on_axis = Y == 0
+    special = on_axis & (AX <= D)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        lo = np.maximum(BY, AX - D)
+        hi = np.maximum(np.hypot(AX, BY), lo)
+        s = lo.copy()
+        todo = ~special & (hi > lo)
+
+        def F(s_):
+            g1, g2 = AX / (s_ + D), BY / s_
+            return g1 * g1 + g2 * g2 - 1.0, g1, g2
+
+        for _ in range(200):
+            if not todo.any():
+                break
+            f, g1, g2 = F(s)
+            df = -2.0 * (g1 * g1 / (s + D) + g2 * g2 / s)
+            newton = np.where((df < 0) & (f > 0), s - f / df, s)
+            mid = np.sqrt(lo * hi)
+            fm, _, _ = F(mid)
+            lo = np.where(fm >= 0, np.maximum(lo, mid), lo)
+            hi = np.where(fm < 0, np.minimum(hi, mid), hi)
+            s_new = np.where(todo, np.clip(np.maximum(newton, lo), lo, hi), s)
+            lo = np.where(todo, np.maximum(lo, s_new), lo)
+            done = (s_new - s <= 4e-16 * s_new) & (f <= 1e-15) | (hi - lo <= 4e-16 * hi)
+            s = s_new
+            todo = todo & ~done
+        qx = A * A * X / (s + D)
+        qy = np.where(Y > 0, B * B * Y / s, 0.0)
+        sqx = np.where(D > 0, A * AX / D, 0.0)
+        sqy = B * np.sqrt(np.clip(1.0 - (sqx / A) ** 2, 0.0, None))
+    qx, qy = np.where(special, sqx, qx), np.where(special, sqy, qy)
+    qx = np.where(on_axis & ~special, A, qx)
+    qx, qy = np.where(swap, qy, qx), np.where(swap, qx, qy)
+    return qx * sx, qy * sy
+
+
+def test_the_closest_point_iteration_equals_the_in_place_one_bit_for_bit():
+    rng = np.random.default_rng(11)
+    n = 20_000
+    x, y = rng.normal(0, 5, n), rng.normal(0, 5, n)
+    a, b = rng.uniform(0.01, 5, n), rng.uniform(0.01, 5, n)
+    # on an axis, circles, near the centre, near the pole of thin ellipses, far away, on the boundary
+    x[:500] = 0
+    y[500:1000] = 0
+    a[1000:1500] = b[1000:1500]
+    x[1500:2000] *= 1e-9
+    y[2000:2500] *= 1e-12
+    b[2500:3000] = 1e-9 * a[2500:3000]
+    x[3000:3500] *= 1e8
+    x[3500:4000], y[3500:4000] = 0, a[3500:4000] * (1 + 1e-7)
+    x[4000:4010] = np.nan
+    for args in [(x, y, a, b), (x[:300, None], y[:300, None], a[None, :40], b[None, :40]),
+                 (3.0, 0.5, 2.0, 1.0), (x[:50], y[:50], 2.0, 1.0)]:
+        got, want = g._closest_local(*args), _closest_local_in_place(*args)
+        for u, v in zip(got, want):
+            assert np.shape(u) == np.shape(v)
+            assert np.array_equal(u, v, equal_nan=True)
+
+
+def test_nearest_distances_of_several_queries_equal_their_own_calls():
+    rng = np.random.default_rng(3)
+    few = Ellipses.from_arrays(rng.uniform(0, 10, (7, 2)), rng.uniform(0.2, 3, (7, 2)), rng.uniform(-3, 3, 7))
+    n = 120  # more than 64 ellipses and points: the k-d tree path
+    many = Ellipses.from_arrays(rng.uniform(0, 100, (n, 2)), rng.uniform(0.05, 2, (n, 2)), rng.uniform(-3, 3, n))
+    queries = [(rng.uniform(-2, 12, (600, 2)), few), (rng.uniform(-2, 12, (33, 2)), few),
+               (rng.uniform(-10, 110, (300, 2)), many), (rng.uniform(0, 1, (5, 2)), Ellipses.empty())]
+    for chunk in (100_000, 500):  # 500: too big for one solve, each query on its own
+        for (d, j), (p, e) in zip(g.nearest_cover_distances(queries, chunk=chunk), queries):
+            d0, j0 = g.nearest_cover_distance(p, e, chunk=chunk)
+            assert np.array_equal(d, d0) and np.array_equal(j, j0)
