@@ -231,6 +231,19 @@ def _body_distance(points: np.ndarray, world: World) -> np.ndarray:
     return d
 
 
+def _distances(world: World, queries: list[np.ndarray | None]) -> list[np.ndarray | None]:
+    """[distance to the bodies of queries[0], distance to the covers of queries[1]] (a None
+    query is skipped); with ellipse bodies only, both share one exact solve
+    (:func:`geometry.nearest_cover_distances`), each value the same as on its own."""
+    body_q, cover_q = queries
+    if body_q is not None and cover_q is not None and len(world.body_ellipses) and not world.body_polygons:
+        (d_body, _), (d_cover, _) = geometry.nearest_cover_distances(
+            [(body_q, world.body_ellipses), (cover_q, world.covers)])
+        return [np.minimum(np.full(len(body_q), np.inf), d_body), d_cover]
+    return [None if body_q is None else _body_distance(body_q, world),
+            None if cover_q is None else geometry.nearest_cover_distance(cover_q, world.covers)[0]]
+
+
 def clearance(world: World, path) -> dict[str, float | None]:
     """Minimum and arc-length-weighted mean clearance of the robot centre along the path, to the
     obstacle bodies (``min_clearance``, ``mean_clearance``) and to the safety covers
@@ -247,31 +260,37 @@ def clearance(world: World, path) -> dict[str, float | None]:
     total = float(w.sum())
     vertex_s = np.r_[0.0, np.cumsum(np.hypot(*np.diff(xy, axis=0).T))]
     sample_s = np.r_[0.0, np.cumsum(np.hypot(*np.diff(pts, axis=0).T))]
-    distances = (lambda q: _body_distance(q, world),
-                 lambda q: geometry.nearest_cover_distance(q, world.covers)[0])
-    for prefix, fn in zip(("", "cover_"), distances):
-        d = fn(pts)
-        i = int(np.argmin(d))
-        # inside an obstacle the distance has a kink (the medial axis): refine harder there
-        rounds = 1 if d[i] >= 0 else 3
-        out[f"min_{prefix}clearance"] = _refine_min(xy, vertex_s, sample_s, i, fn, float(d[i]), rounds)
+    ds = _distances(world, [pts, pts])
+    mins = _refine_mins(world, xy, vertex_s, sample_s, ds)
+    for prefix, d, best in zip(("", "cover_"), ds, mins):
+        out[f"min_{prefix}clearance"] = best
         out[f"mean_{prefix}clearance"] = float(np.dot(d, w) / total) if total > 0 else float(d[0])
     return out
 
 
-def _refine_min(xy: np.ndarray, vertex_s: np.ndarray, sample_s: np.ndarray, i: int, fn, best: float,
-                rounds: int = 1, k: int = 33) -> float:
-    """The minimum of ``fn`` along the path near sample i, to well below the sample spacing: the
-    distance is smooth between samples, so k points across the bracket cut its error ~k^2-fold."""
-    lo = sample_s[max(i - 1, 0)]
-    hi = sample_s[min(i + 1, len(sample_s) - 1)]
-    for _ in range(rounds):
-        s = np.linspace(lo, hi, k)
-        q = np.column_stack([np.interp(s, vertex_s, xy[:, 0]), np.interp(s, vertex_s, xy[:, 1])])
-        d = fn(q)
-        j = int(np.argmin(d))
-        best = min(best, float(d[j]))
-        lo, hi = s[max(j - 1, 0)], s[min(j + 1, k - 1)]
+def _refine_mins(world: World, xy: np.ndarray, vertex_s: np.ndarray, sample_s: np.ndarray,
+                 ds: list[np.ndarray], k: int = 33) -> list[float]:
+    """The minimum of each distance (to the bodies, to the covers) along the path near its
+    smallest sample, to well below the sample spacing: the distance is smooth between samples,
+    so k points across the bracket cut its error ~k^2-fold. Inside an obstacle the distance has
+    a kink (the medial axis): 3 rounds there instead of 1. Both refine side by side, sharing
+    each round's exact solve."""
+    best, rounds, brackets = [], [], []
+    for d in ds:
+        i = int(np.argmin(d))
+        best.append(float(d[i]))
+        rounds.append(1 if d[i] >= 0 else 3)
+        brackets.append((sample_s[max(i - 1, 0)], sample_s[min(i + 1, len(sample_s) - 1)]))
+    for r in range(max(rounds)):
+        grids = [np.linspace(lo, hi, k) if r < n else None for (lo, hi), n in zip(brackets, rounds)]
+        qs = [None if s is None else np.column_stack([np.interp(s, vertex_s, xy[:, 0]),
+                                                      np.interp(s, vertex_s, xy[:, 1])]) for s in grids]
+        for j, d in enumerate(_distances(world, qs)):
+            if d is None:
+                continue
+            m = int(np.argmin(d))
+            best[j] = min(best[j], float(d[m]))
+            brackets[j] = (grids[j][max(m - 1, 0)], grids[j][min(m + 1, k - 1)])
     return best
 
 

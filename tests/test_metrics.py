@@ -272,3 +272,46 @@ def test_validate_warns_when_expected_contradicts_the_optimum(tmp_path, capsys):
     assert err.count("warning:") == 1 and "wrong.json" in err and '"expected": "success"' in err
     assert main(["worlds", "validate", "--no-optimal", str(tmp_path)]) == 0
     assert "warning" not in capsys.readouterr().err
+
+
+def _clearance_one_distance_at_a_time(w, path):
+    """clearance() as it was before the bodies' and the covers' distances shared one exact
+    solve: each distance and each refinement on its own."""
+    from bench import geometry
+
+    xy = metrics._xy(path)
+    x0, y0, x1, y1 = w.bounds
+    spacing = max(math.hypot(x1 - x0, y1 - y0) * metrics.CLEARANCE_SPACING,
+                  geometry.path_length(xy) / metrics.MAX_CLEARANCE_SAMPLES)
+    pts, wts = geometry.resample(xy, spacing)
+    vertex_s = np.r_[0.0, np.cumsum(np.hypot(*np.diff(xy, axis=0).T))]
+    sample_s = np.r_[0.0, np.cumsum(np.hypot(*np.diff(pts, axis=0).T))]
+    out = {}
+    for prefix, fn in (("", lambda q: metrics._body_distance(q, w)),
+                       ("cover_", lambda q: geometry.nearest_cover_distance(q, w.covers)[0])):
+        d = fn(pts)
+        i = int(np.argmin(d))
+        best = float(d[i])
+        lo, hi = sample_s[max(i - 1, 0)], sample_s[min(i + 1, len(sample_s) - 1)]
+        for _ in range(1 if d[i] >= 0 else 3):
+            s = np.linspace(lo, hi, 33)
+            dq = fn(np.column_stack([np.interp(s, vertex_s, xy[:, 0]), np.interp(s, vertex_s, xy[:, 1])]))
+            j = int(np.argmin(dq))
+            best = min(best, float(dq[j]))
+            lo, hi = s[max(j - 1, 0)], s[min(j + 1, 32)]
+        out[f"min_{prefix}clearance"] = best
+        out[f"mean_{prefix}clearance"] = float(np.dot(d, wts) / float(wts.sum()))
+    return out
+
+
+@pytest.mark.parametrize("obstacles", [
+    [CIRCLE, {"id": "e", "ellipse": {"center": [5.123, 0.4], "semi_axes": [3, 0.7], "angle": 0.3}}],
+    [SQUARE, CIRCLE],  # a polygon body: its distance from shapely, the cover's on its own
+])
+def test_clearance_sharing_one_solve_equals_each_distance_on_its_own(obstacles):
+    w = make_world(obstacles, start=(0, 0.2), goal=(10, 0.2))
+    rng = np.random.default_rng(2)
+    paths = [[[0, 0.2], [10, 0.2]], [[0, 0.2], [4, 3], [10, 0.2]], [[0, 0.2], [5, 0.35], [10, 0.2]],
+             np.c_[np.linspace(0, 10, 40), rng.uniform(-2, 3, 40)]]
+    for path in paths:
+        assert clearance(w, path) == _clearance_one_distance_at_a_time(w, path)
