@@ -596,8 +596,15 @@ def first_collision(path, ellipses: Ellipses, tol: float | None = None) -> Colli
         return None
     p0, p1 = p[:-1], p[1:]
     if len(p0) * len(ellipses) <= 4096:
-        seg_idx = np.repeat(np.arange(len(p0)), len(ellipses))
-        ell_idx = np.tile(np.arange(len(ellipses)), len(p0))
+        # every pair whose boxes overlap: a segment outside an ellipse's box cannot enter it (the
+        # boxes are padded far beyond rounding, so the exact test below decides every close call)
+        boxes = ellipses.bounding_boxes()
+        half = 0.5 * (boxes[:, 2:] - boxes[:, :2])
+        pad = 1e-9 * half.max(axis=1) + 1e-12 * np.abs(boxes).max(axis=1)
+        lo, hi = np.minimum(p0, p1), np.maximum(p0, p1)
+        near = ((lo[:, None, 0] <= boxes[None, :, 2] + pad) & (hi[:, None, 0] >= boxes[None, :, 0] - pad)
+                & (lo[:, None, 1] <= boxes[None, :, 3] + pad) & (hi[:, None, 1] >= boxes[None, :, 1] - pad))
+        seg_idx, ell_idx = np.nonzero(near)
     else:
         seg_idx, ell_idx = _candidate_pairs(p0, p1, ellipses)
     if len(seg_idx) == 0:

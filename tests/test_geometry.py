@@ -672,3 +672,28 @@ def test_nearest_distances_of_several_queries_equal_their_own_calls():
         for (d, j), (p, e) in zip(g.nearest_cover_distances(queries, chunk=chunk), queries):
             d0, j0 = g.nearest_cover_distance(p, e, chunk=chunk)
             assert np.array_equal(d, d0) and np.array_equal(j, j0)
+
+
+def test_first_collision_with_box_pruning_equals_the_exact_test_on_every_pair():
+    rng = np.random.default_rng(8)
+    e = Ellipses.from_arrays(rng.uniform(0, 20, (12, 2)), rng.uniform(0.1, 3, (12, 2)), rng.uniform(-3, 3, 12))
+    boxes = e.bounding_boxes()
+    for k in range(300):
+        n = int(rng.integers(2, 40))
+        path = rng.uniform(-2, 22, (n, 2))
+        if k % 3 == 0:  # segments grazing a box's edge or an ellipse's extreme point
+            j = int(rng.integers(len(e)))
+            path[:, 0] = boxes[j, 2] + rng.choice([-1e-9, 0.0, 1e-9])
+        tol = [None, 1e-6, 0.0][k % 3]
+        p0, p1 = path[:-1], path[1:]
+        seg = np.repeat(np.arange(n - 1), len(e))
+        ell = np.tile(np.arange(len(e)), n - 1)
+        t = g._segment_entry_pairs(p0[seg], p1[seg], e.take(ell), tol)
+        hit = ~np.isnan(t)
+        got = g.first_collision(path, e, tol)
+        if not hit.any():
+            assert got is None
+            continue
+        best = int(np.argmin(seg[hit] + t[hit]))
+        assert got is not None and (got.segment, got.t, got.cover) == (int(seg[hit][best]), float(t[hit][best]),
+                                                                        int(ell[hit][best]))
