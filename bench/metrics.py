@@ -467,10 +467,15 @@ def chord_vertices(path, starts, tol: float) -> list[int] | None:
     """Indices of the path vertices at the segment starts, in order; None if a start is not a
     vertex of the path (within ``tol``) at or after the previous one."""
     xy = np.asarray(path, dtype=float)[:, :2]
+    starts = np.asarray(starts, dtype=float).reshape(-1, 2)
+    # each start searches from the vertex the previous one matched; up to a million pairs, all
+    # the distances come from one array operation (the same values as one start at a time)
+    dense = len(starts) * len(xy) <= 1_000_000
+    dist = np.hypot(xy[None, :, 0] - starts[:, None, 0], xy[None, :, 1] - starts[:, None, 1]) if dense else None
     out: list[int] = []
     lo = 0
-    for s in np.asarray(starts, dtype=float).reshape(-1, 2):
-        d = np.hypot(*(xy[lo:] - s[:2]).T)
+    for i, s in enumerate(starts):
+        d = dist[i, lo:] if dist is not None else np.hypot(xy[lo:, 0] - s[0], xy[lo:, 1] - s[1])
         if not len(d):
             return None
         k = int(np.argmin(d))

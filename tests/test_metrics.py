@@ -315,3 +315,32 @@ def test_clearance_sharing_one_solve_equals_each_distance_on_its_own(obstacles):
              np.c_[np.linspace(0, 10, 40), rng.uniform(-2, 3, 40)]]
     for path in paths:
         assert clearance(w, path) == _clearance_one_distance_at_a_time(w, path)
+
+
+def _chord_vertices_one_start_at_a_time(path, starts, tol):
+    xy = np.asarray(path, dtype=float)[:, :2]
+    out, lo = [], 0
+    for s in np.asarray(starts, dtype=float).reshape(-1, 2):
+        d = np.hypot(*(xy[lo:] - s[:2]).T)
+        if not len(d):
+            return None
+        k = int(np.argmin(d))
+        if d[k] > tol:
+            return None
+        out.append(lo + k)
+        lo += k
+    return out
+
+
+@pytest.mark.parametrize("n", [50, 120_000])  # 120,000 vertices x 10 starts: past the dense limit
+def test_chord_vertices_match_each_start_searched_on_its_own(n):
+    rng = np.random.default_rng(n)
+    path = np.cumsum(rng.normal(0, 1, (n, 2)), axis=0)
+    idx = np.sort(rng.choice(n, 10, replace=False))
+    starts = path[idx] + rng.normal(0, 1e-12, (10, 2))
+    got = metrics.chord_vertices(path, starts, 1e-9)
+    assert got == _chord_vertices_one_start_at_a_time(path, starts, 1e-9) == list(idx)
+    far = starts.copy()
+    far[4] += 1.0  # not a vertex: no chords
+    assert metrics.chord_vertices(path, far, 1e-9) is None is _chord_vertices_one_start_at_a_time(path, far, 1e-9)
+    assert metrics.chord_vertices(path, starts[::-1], 1e-9) == _chord_vertices_one_start_at_a_time(path, starts[::-1], 1e-9)
