@@ -99,8 +99,13 @@ def as_dict(r: Any) -> Mapping[str, Any]:
 
 
 def _median(xs: Sequence[float]) -> float | None:
-    xs = [x for x in xs if x is not None and math.isfinite(x)]
-    return float(np.median(xs)) if xs else None
+    # np.median's value (the middle one, or the mean of the two middle ones) without its first
+    # call's import of numpy.ma, 30-50 ms of a one-run `bench run`
+    xs = sorted(x for x in xs if x is not None and math.isfinite(x))
+    if not xs:
+        return None
+    m = len(xs) // 2
+    return float(xs[m]) if len(xs) % 2 else float((float(xs[m - 1]) + float(xs[m])) / 2)
 
 
 def _iqr(xs: Sequence[float]) -> float | None:

@@ -414,6 +414,25 @@ def test_table_summaries_are_medians_over_successful_runs():
     assert s["failures"] == {"collision": 1}
 
 
+def test_table_medians_equal_numpys_without_importing_numpy_ma():
+    import numpy as np
+
+    from bench.table import _median
+
+    rng = np.random.default_rng(4)
+    for n in [1, 2, 3, 4, 7, 10, 600, 601]:
+        xs = list(rng.normal(0, 1e3, n)) + [None, float("nan"), float("inf")]
+        assert _median(xs) == float(np.median([x for x in xs if x is not None and np.isfinite(x)]))
+        ints = [int(v) for v in rng.integers(-50, 50, n)]
+        assert _median(ints) == float(np.median(ints))
+    assert _median([None, float("nan")]) is None
+    # a one-run table: numpy.ma's import was 30-50 ms of a one-run `bench run`
+    code = ("import sys; from bench.table import _median; _median([1.0, 2.0]); "
+            "print('numpy.ma' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
+    assert out.stdout.strip() == "False"
+
+
 # -- judging from ground truth ----------------------------------------------------------------
 
 
