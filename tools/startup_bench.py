@@ -20,6 +20,11 @@ Usage::
 Each round runs "before" and "after" back to back, so that both see the same machine load;
 the load average is printed with the figures. Without ``--before`` only this checkout is
 measured.
+
+``--bytecode`` measures both sides as a normal install runs, with the modules' compiled
+bytecode cached (in a temporary ``PYTHONPYCACHEPREFIX``, so neither checkout is written to),
+even where the environment sets ``PYTHONDONTWRITEBYTECODE`` (which makes every process of
+every run compile navbench's sources again: the client, the worker template, each worker).
 """
 
 from __future__ import annotations
@@ -58,9 +63,16 @@ print(time.perf_counter() - t0)
 """
 
 
+BYTECODE: dict[str, str] = {}  # with --bytecode: PYTHONPYCACHEPREFIX, the cache of compiled modules
+
+
 def _env(checkout: Path) -> dict[str, str]:
     # the checkout first on the path: its bench/ and planners/ win over the installed ones
-    return dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(checkout), os.environ.get("PYTHONPATH")])))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(checkout), os.environ.get("PYTHONPATH")])))
+    if BYTECODE:
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+        env.update(BYTECODE)
+    return env
 
 
 def bench_run(checkout: Path, db: str, *extra: str) -> tuple[float, list[dict]]:
@@ -116,6 +128,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--before", type=Path, default=None, help="another checkout to compare with")
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--only", default=",".join(MEASURES), help=f"comma-separated subset of {','.join(MEASURES)}")
+    parser.add_argument("--bytecode", action="store_true",
+                        help="cache compiled bytecode (as an installed package has it), even under "
+                             "PYTHONDONTWRITEBYTECODE")
     args = parser.parse_args(argv)
     chosen = [m.strip() for m in args.only.split(",") if m.strip()]
     unknown = [m for m in chosen if m not in MEASURES]
@@ -127,6 +142,9 @@ def main(argv: list[str] | None = None) -> int:
     figures: dict[str, dict[str, list[float]]] = {s: {} for s in sides}
     loads = []
     with tempfile.TemporaryDirectory(prefix="startup-bench-") as tmp:
+        if args.bytecode:
+            # the untimed first run of every measure compiles what the timed ones then load
+            BYTECODE["PYTHONPYCACHEPREFIX"] = str(Path(tmp) / "pycache")
         for r in range(args.rounds):
             for what in chosen:
                 for side in sorted(sides):  # "after" then "before", back to back
@@ -135,8 +153,9 @@ def main(argv: list[str] | None = None) -> int:
                 loads.append(os.getloadavg()[0])
             print(f"round {r + 1}/{args.rounds} done (load average {loads[-1]:.2f})", file=sys.stderr)
     keys = list(dict.fromkeys(k for s in figures.values() for k in s))
+    bytecode = "cached" if args.bytecode or not os.environ.get("PYTHONDONTWRITEBYTECODE") else "not written"
     print(f"medians over {args.rounds} rounds; load average {min(loads):.2f}..{max(loads):.2f} "
-          f"(median {statistics.median(loads):.2f}), {os.cpu_count()} CPUs")
+          f"(median {statistics.median(loads):.2f}), {os.cpu_count()} CPUs; bytecode {bytecode}")
     head = f"{'figure':28}" + "".join(f"{s:>12}" for s in sorted(sides, reverse=True))
     print(head + ("   after/before" if len(sides) == 2 else ""))
     for k in keys:
