@@ -246,3 +246,19 @@ def test_dask_shutdown_after_runs(benchmark):
     print(f"\nDask executor close() after its runs: {median:.3f} s (median of {len(times)}); load average "
           f"{os.getloadavg()[0]:.1f}")
     assert statuses == ["success", "success"]
+
+
+def test_judging_a_dummy_target_run_on_model4(benchmark):
+    """bench.metrics.evaluate on a real run's path (dummy_target on model4, 475 points): the
+    largest part of the harness's work per run outside plan(), in the worker."""
+    from bench.metrics import evaluate
+    from bench.registry import default_registry
+    from bench.world import load_world
+
+    w = load_world(ROOT / "worlds/model4.json")
+    result = default_registry().create("dummy_target", w).plan(w, seed=1, budget=5.0)
+    out = benchmark(evaluate, w, result)
+    benchmark.extra_info.update(path_points=len(result.path), load_average=os.getloadavg()[0])
+    assert out["status"] == "success" and out["correct"]
+    assert 0 < out["min_clearance"] < out["mean_clearance"] and 0 < out["min_cover_clearance"] < out["min_clearance"]
+    assert out["chord_length"] is not None and out["path_length"] > out["chord_length"] * 0.9
