@@ -484,3 +484,21 @@ def test_bench_run_starts_the_worker_template_before_it_loads_anything(monkeypat
     world = write_world(tmp_path, "w.json", minimal_doc())
     assert main(["run", str(world), "--planners", "dummy_target", "--db", str(tmp_path / "r.sqlite"), *extra]) == 2
     assert events == (["template", "build"] if early else ["build"])
+
+
+def test_bench_plan_starts_the_worker_template_before_it_loads_the_world(monkeypatch, tmp_path):
+    import bench
+    import bench.harness
+    from bench.cli import CLIError
+
+    events = []
+    monkeypatch.setattr(bench, "template_context", lambda *a, **k: events.append("template"))
+
+    def plan_isolated(*args, **kwargs):
+        events.append("plan")
+        raise CLIError("stop here")
+
+    monkeypatch.setattr(bench.harness, "plan_isolated", plan_isolated)
+    world = write_world(tmp_path, "w.json", minimal_doc())
+    assert main(["plan", str(world), "--planner", "dummy_target"]) == 2
+    assert events == ["template", "plan"]

@@ -43,6 +43,10 @@ def limits(args) -> tuple[float, float | None, int | None]:
 
 
 def run(args) -> int:
+    import bench
+
+    # the worker template imports beside this process's own imports and the world's loading
+    bench.template_context()
     from bench.commands._common import old_format, parse_set, text_output
     from bench.harness import plan_isolated
     from bench.record import jsonable
