@@ -18,9 +18,9 @@ The checks, per world (a planner that passes them is one the harness can judge f
 - goal: a run judged a success ends inside the goal radius;
 - unreachable: on a world whose goal is known to be unreachable (``"expected": "no_solution"``)
   the run is not a success;
-- determinism: the same seed gives the same status and the identical path a second time; a run
-  whose trace says the clock stopped it (``"reproducible": false``) is retried with
-  :data:`RETRY_BUDGET_FACTOR` times the budget, and must then end by itself.
+- determinism: the same seed gives the same status and the identical path a second time; two runs
+  that differ where a trace says the clock stopped it (``"reproducible": false``) are run again
+  with :data:`RETRY_BUDGET_FACTOR` times the budget, and those two must agree.
 
 Budgets: a planner with an ``iterations`` parameter (the OMPL ones) runs iteration-terminated
 (:data:`ITERATIONS`, within :data:`ITERATION_BUDGET` seconds), as ``bench run --budget-iterations``
@@ -195,18 +195,26 @@ def check_world(name: str, world: World, registry=None, seed: int = SEED) -> lis
     second = plan_once()
     if isinstance(second, str):
         return fail("determinism", f"second run with the same seed: {second}")
-    if not (_reproducible(first) and _reproducible(second)):
+
+    def same(a: PlanResult, b: PlanResult) -> bool:
+        pa, pb = np.asarray(a.path, dtype=float), np.asarray(b.path, dtype=float)
+        return a.status == b.status and pa.shape == pb.shape and np.array_equal(pa, pb)
+
+    if not same(first, second) and not (_reproducible(first) and _reproducible(second)):
         # A run its planner says the clock stopped (trace "reproducible": False, e.g. a loaded
-        # machine made it reach its CPU budget before its iteration count) cannot repeat itself:
-        # both runs again with RETRY_BUDGET_FACTOR times the budget, to end on their own.
-        first, second = plan_once(budget * RETRY_BUDGET_FACTOR), plan_once(budget * RETRY_BUDGET_FACTOR)
+        # machine made it reach its CPU budget before its iteration count) need not repeat
+        # itself: both runs again with RETRY_BUDGET_FACTOR times the budget, to compare those.
+        budget_retry = budget * RETRY_BUDGET_FACTOR
+        first, second = plan_once(budget_retry), plan_once(budget_retry)
         for run in (first, second):
             if isinstance(run, str):
-                return fail("determinism", f"run with the same seed and a larger budget: {run}")
-        if not (_reproducible(first) and _reproducible(second)):
-            return fail("determinism", f"its trace says a run with {budget * RETRY_BUDGET_FACTOR:g} s was stopped "
-                                       "by the clock ('reproducible': false), so the same seed cannot be checked")
-        path = np.asarray(first.path, dtype=float)
+                return fail("determinism", f"run with the same seed and a {budget_retry:g} s budget: {run}")
+        if not same(first, second):
+            stopped = "" if _reproducible(first) and _reproducible(second) else (
+                f"; its trace says the clock stopped a run of {budget_retry:g} s ('reproducible': false)")
+            return fail("determinism", f"same seed, different {'status' if first.status != second.status else 'path'}"
+                                       f" with the budget {budget_retry:g} s too{stopped}")
+        return found
     again = np.asarray(second.path, dtype=float)
     if second.status != first.status:
         fail("determinism", f"same seed, different status: {first.status} then {second.status}")

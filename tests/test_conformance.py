@@ -99,6 +99,16 @@ class ClockStopped(Straight):
         return PlanResult(fault_planners.straight(world, 3), "success", 0.0, {"reproducible": True})
 
 
+class ClockStoppedAlike(Straight):
+    """Says the clock stopped every run, yet repeats itself (as ACO does on enclosed_goal)."""
+
+    name = "clock_stopped_alike"
+    stochastic = True
+
+    def plan(self, world, seed, budget):
+        return PlanResult(fault_planners.straight(world, 3), "success", 0.0, {"reproducible": False})
+
+
 class AlwaysClockStopped(Flaky):
     """Says every run was stopped by the clock, whatever the budget."""
 
@@ -114,7 +124,7 @@ class AlwaysClockStopped(Flaky):
 def faulty():
     r = Registry(builtin=False, entry_points=False)
     for cls in (Straight, Raise, WrongStart, NotAResult, Flaky, Teleport, NoVersion, ClockStopped,
-                AlwaysClockStopped):
+                ClockStoppedAlike, AlwaysClockStopped):
         r.register(cls.name, f"{__name__}:{cls.__name__}")
     return r
 
@@ -154,6 +164,7 @@ def test_each_check_fails_on_its_fault(faulty, empty_world, walled_world):
 
 def test_a_run_the_clock_stopped_is_checked_again_with_a_larger_budget(faulty, empty_world):
     assert check_world("clock_stopped", empty_world, faulty) == []
+    assert check_world("clock_stopped_alike", empty_world, faulty) == []
     (f,) = check_world("always_clock_stopped", empty_world, faulty)
     assert f.check == "determinism" and "'reproducible': false" in f.message
 

@@ -196,10 +196,17 @@ def test_resume_after_kill_9_gives_every_run_once(tmp_path):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_ctrl_c_stops_cleanly_and_keeps_what_finished(tmp_path, sig):
     db = tmp_path / "r.sqlite"
-    proc = subprocess.Popen([sys.executable, "-m", "tests.fault_planners", "run", EMPTY, "--planners", "slow",
-                             "--seeds", "40", "--set", "slow.delay=0.1", "--jobs", "2", "--db", str(db),
-                             "--output", "json"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+    # As from a terminal: a shell running the suite in the background (`cmd &`, nohup) makes its
+    # children ignore SIGINT, and Python then installs no KeyboardInterrupt handler at all; with a
+    # handler here (not SIG_IGN) the child starts with SIGINT at its default, as from a terminal.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        proc = subprocess.Popen([sys.executable, "-m", "tests.fault_planners", "run", EMPTY, "--planners", "slow",
+                                 "--seeds", "40", "--set", "slow.delay=0.1", "--jobs", "2", "--db", str(db),
+                                 "--output", "json"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     for _ in range(2):
         assert proc.stdout.readline()
     proc.send_signal(sig)
