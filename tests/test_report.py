@@ -588,9 +588,17 @@ def digest(html: str, numbers: bool = True) -> dict:
     return out
 
 
+# Planners whose paths were seen to differ between two machines with the same code and libraries
+# (floating point, not the clock): TangentBug's on model1-4, 209 points on one machine, 199 on
+# another (tests/test_tangent_bug.py keeps both). Their rows keep runs, successes and failures in
+# the comparison; their numbers are dropped, like those of clock-stopped runs.
+MACHINE_DEPENDENT = {"tangent_bug"}
+
+
 def comparable(a: dict, b: dict) -> tuple[dict, dict]:
     """Two digests with the numbers dropped from rows that either report marks as stopped by
-    the clock (their results depend on the machine's speed, like a time)."""
+    the clock (their results depend on the machine's speed, like a time), and from the rows of
+    MACHINE_DEPENDENT planners."""
     import copy
 
     a, b = copy.deepcopy(a), copy.deepcopy(b)
@@ -601,7 +609,7 @@ def comparable(a: dict, b: dict) -> tuple[dict, dict]:
             w["rows"] = sorted(w["rows"], key=lambda r: r["label"])
     for wa, wb in zip(a["worlds"], b["worlds"]):
         for ra, rb in zip(wa["rows"], wb["rows"]):
-            if ra.get("clock") or rb.get("clock"):
+            if ra.get("clock") or rb.get("clock") or ra["label"] in MACHINE_DEPENDENT:
                 for r in (ra, rb):
                     r.pop("values", None)
                     r.pop("clock", None)
