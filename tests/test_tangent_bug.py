@@ -374,7 +374,7 @@ def test_paths_are_those_pinned_before_the_extraction(name):
     pins = PINNED[name] if isinstance(PINNED[name][0], tuple) else (PINNED[name],)
     matching = [pin for pin in pins if (r.status, len(p)) == pin[:2]]
     assert matching, (name, r.status, len(p), [pin[:2] for pin in pins])
-    status, n, length, sx, sy = matching[0]
+    length, sx, sy = matching[0][2:]
     got = (float(np.hypot(*np.diff(p[:, :2], axis=0).T).sum()), float(p[:, 0].sum()), float(p[:, 1].sum()))
     np.testing.assert_allclose(got, (length, sx, sy), rtol=1e-9)
 
