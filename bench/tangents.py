@@ -52,6 +52,7 @@ __all__ = [
     "sign_change_bitangents",
     "support_anomaly",
     "support_function",
+    "support_parts",
     "tangent_anomalies",
     "wall_crossings",
 ]
@@ -115,15 +116,17 @@ def _params(e: Ellipses, rows=None) -> tuple[np.ndarray, ...]:
     return p if rows is None else tuple(v[rows] for v in p)
 
 
-def _h(p, alpha):
-    """Support function for paired parameters p (:func:`_params`) and angles alpha; alpha may
-    carry a trailing axis (then p is broadcast along it). The bitangent search below does not use
-    it (it evaluates both kinds from shared linear forms); planners/optimal.py does."""
+def support_parts(p, alpha: np.ndarray):
+    """The support function h(alpha) = c . n(alpha) + r(alpha) of paired ellipses ``p``
+    (:func:`_params`) in parts, with their derivatives: (c . n, r, d(c . n)/d alpha, dr/d alpha).
+    r = |(a cos psi, b sin psi)|, psi = alpha - theta, is unchanged by alpha -> alpha + pi, so
+    h(alpha + pi) = -c . n + r and its derivative -d(c . n) + dr come from the same parts
+    (planners/optimal.py's sight bound uses both)."""
     cx, cy, a, b, th = p
-    if alpha.ndim == 2:
-        cx, cy, a, b, th = (v[:, None] for v in p)
-    psi = alpha - th
-    return cx * np.cos(alpha) + cy * np.sin(alpha) + np.hypot(a * np.cos(psi), b * np.sin(psi))
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    cp, sp = np.cos(alpha - th), np.sin(alpha - th)
+    r = np.sqrt((a * cp) ** 2 + (b * sp) ** 2)
+    return cx * ca + cy * sa, r, cy * ca - cx * sa, (b * b - a * a) * sp * cp / r
 
 
 # Both bitangent functions of a pair from one evaluation.

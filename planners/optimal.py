@@ -741,18 +741,6 @@ def _wall_bounds(p_lo: np.ndarray, p_hi: np.ndarray, dirs: np.ndarray, bounds, t
     return out
 
 
-def _support_parts(p, alpha: np.ndarray):
-    """The support function h(alpha) = c . n(alpha) + r(alpha) of paired ellipses p
-    (tangents._params) in parts, with their derivatives: (c . n, r, d(c . n)/d alpha, dr/d alpha).
-    r = |(a cos psi, b sin psi)|, psi = alpha - theta, is unchanged by alpha -> alpha + pi, so
-    h(alpha + pi) = -c . n + r and its derivative -d(c . n) + dr come from the same parts."""
-    cx, cy, a, b, th = p
-    ca, sa = np.cos(alpha), np.sin(alpha)
-    cp, sp = np.cos(alpha - th), np.sin(alpha - th)
-    r = np.sqrt((a * cp) ** 2 + (b * sp) ** 2)
-    return cx * ca + cy * sa, r, cy * ca - cx * sa, (b * b - a * a) * sp * cp / r
-
-
 def _tangent_wall_bounds(p_lo: np.ndarray, p_hi: np.ndarray, cuts: np.ndarray, bounds,
                          tol: float) -> list[np.ndarray]:
     """:func:`_wall_bounds` for the two families of rays along a cover's tangent lines: directions
@@ -993,16 +981,16 @@ class _Sight:
         use = np.nonzero(complete)[0]
         roots = alpha[use]  # (m, 4): outer, outer, inner, inner, in i's frame
         m = len(use)
+        pi_ = tuple(np.full(4 * m, v[i]) for v in self.params)  # cover i, once per line
         if m:
-            pi_ = tuple(np.full(4 * m, v[i]) for v in self.params)
             pk = tuple(np.repeat(v[idx[use]], 4) for v in self.params)
             delta = np.repeat(self.delta[idx[use]], 4)
             inner = np.tile(np.array([False, False, True, True]), m)
             x = roots.ravel()
             # one step: the lines move by about delta / |g'| (~1e-12 rad), so the step's own error,
             # of the order of that squared, is far below the angles' rounding
-            cn1, r1, dcn1, dr1 = _support_parts(pi_, x)
-            cn2, r2, dcn2, dr2 = _support_parts(pk, x)
+            cn1, r1, dcn1, dr1 = tangents.support_parts(pi_, x)
+            cn2, r2, dcn2, dr2 = tangents.support_parts(pk, x)
             # h_k(x + pi) = -c_k . n(x) + r_k(x): the inner function from the same evaluation
             g = np.where(inner, cn1 + r1 - cn2 + r2 - delta, cn1 + r1 - cn2 - r2 + delta)
             dg = np.where(inner, dcn1 + dr1 - dcn2 + dr2, dcn1 + dr1 - dcn2 - dr2)
@@ -1012,6 +1000,7 @@ class _Sight:
             good = np.isfinite(moved) & (moved <= 1e-6)
             use, roots = use[good], np.sort(np.mod(x.reshape(-1, 4)[good], 2 * np.pi), axis=1)
             m = len(use)
+            pi_ = tuple(v[:4 * m] for v in pi_)
         blk = use
         c = self.covers.centers[i]
         r = float(self.rho[i])
@@ -1028,9 +1017,8 @@ class _Sight:
         pk = tuple(np.repeat(v[idx[blk]], 4) for v in self.params)
         delta = np.repeat(self.delta[idx[blk]], 4)
         mf = mids.ravel()
-        pi_ = tuple(np.full(4 * m, v[i]) for v in self.params)
-        cn1, r1, _, _ = _support_parts(pi_, mf)
-        cn2, r2, _, _ = _support_parts(pk, mf)
+        cn1, r1, _, _ = tangents.support_parts(pi_, mf)
+        cn2, r2, _, _ = tangents.support_parts(pk, mf)
         hi_ = cn1 + r1
         meets = (hi_ < cn2 + r2 - delta) & (hi_ > delta + cn2 - r2)  # h_k(mf + pi) = -cn2 + r2
         ci = self.covers.take(np.zeros(4 * m, dtype=int) + i)
@@ -1223,18 +1211,14 @@ class _SegmentTest:
         this cheap dense pass leaves few for the full test, whose cost grows with the segment's
         length; the full test then sees all covers again, so the answer is the same either way."""
         if first is not None and len(first) and len(p0):
-            # the nearest FIRST_NEAR covers, then the next 3 FIRST_NEAR: each pass on what survived
+            # one dense pass against the FIRST_NEAR nearest covers
+            near = first[:self.FIRST_NEAR]
             keep = np.ones(len(p0), dtype=bool)
-            for group in (first[:self.FIRST_NEAR], first[self.FIRST_NEAR:self.FIRST_NEAR]):
-                if not len(group):
-                    continue
-                idx = np.nonzero(keep)[0]
-                step = max(1, self.FIRST_PAIRS // len(group))
-                for s in range(0, len(idx), step):
-                    if self.check is not None:
-                        self.check("segment tests")
-                    rows = idx[s:s + step]
-                    keep[rows] = ~self._blocked_by(p0[rows], p1[rows], group)
+            step = max(1, self.FIRST_PAIRS // len(near))
+            for s in range(0, len(p0), step):
+                if self.check is not None:
+                    self.check("segment tests")
+                keep[s:s + step] = ~self._blocked_by(p0[s:s + step], p1[s:s + step], near)
             out = np.zeros(len(p0), dtype=bool)
             if keep.any():
                 out[keep] = self.free(p0[keep], p1[keep])

@@ -528,3 +528,20 @@ def test_empty_pairs():
     for bt in (tangents.bitangents(e, e), tangents.sign_change_bitangents(e, e)[0]):
         assert len(bt) == 0 and bt.p1.shape == (0, 2) and bt.p2.shape == (0, 2)
     assert tangents.sign_change_bitangents(e, e)[1].shape == (0,)
+
+
+def test_support_parts_are_the_support_function_and_its_derivative():
+    """support_parts: c.n + r is support_function; -c.n + r is its value at alpha + pi; the two
+    derivatives are those of the parts (central differences)."""
+    rng = np.random.default_rng(11)
+    k = 500
+    e = Ellipses.from_arrays(rng.uniform(-50, 50, (k, 2)), rng.uniform(0.01, 5.0, (k, 2)), rng.uniform(0, np.pi, k))
+    alpha = rng.uniform(0, 2 * np.pi, k)
+    cn, r, dcn, dr = tangents.support_parts(tangents._params(e), alpha)
+    np.testing.assert_allclose(cn + r, tangents.support_function(e, alpha), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(-cn + r, tangents.support_function(e, alpha + np.pi), rtol=0, atol=1e-12)
+    step = 1e-6
+    up = tangents.support_parts(tangents._params(e), alpha + step)
+    down = tangents.support_parts(tangents._params(e), alpha - step)
+    np.testing.assert_allclose(dcn, (up[0] - down[0]) / (2 * step), rtol=0, atol=1e-6)
+    np.testing.assert_allclose(dr, (up[1] - down[1]) / (2 * step), rtol=0, atol=1e-6)
