@@ -397,7 +397,8 @@ def nearest_cover_distance(points, ellipses: Ellipses, chunk: int = 100_000):
         pc = p[i : i + prep.step(chunk)]
         rows, cols, loc, a, b = prep.candidates(pc)
         qx, qy = _closest_local(loc[:, 0], loc[:, 1], a, b)
-        best[i : i + len(pc)], which[i : i + len(pc)] = _nearest_of(len(pc), rows, cols, loc, a, b, qx, qy)
+        best[i : i + len(pc)], which[i : i + len(pc)] = _nearest_of(len(pc), rows, cols, loc, a, b, qx, qy,
+                                                                    prep.row_major_n)
     return best, which
 
 
@@ -408,15 +409,16 @@ def nearest_cover_distances(queries, chunk: int = 100_000) -> list[tuple[np.ndar
     queries = [(_points(q), e) for q, e in queries]
     if any(len(e) == 0 or len(q) * max(len(e), 64) > chunk for q, e in queries):
         return [nearest_cover_distance(q, e, chunk) for q, e in queries]
-    parts = [(len(q), *_NearestPrep(e, len(q)).candidates(q)) for q, e in queries]
+    preps = [_NearestPrep(e, len(q)) for q, e in queries]
+    parts = [(len(q), *prep.candidates(q)) for (q, _), prep in zip(queries, preps)]
     loc = np.concatenate([pt[3] for pt in parts])
     a = np.concatenate([pt[4] for pt in parts])
     b = np.concatenate([pt[5] for pt in parts])
     qx, qy = _closest_local(loc[:, 0], loc[:, 1], a, b)
     out, k = [], 0
-    for m, rows, cols, loc_i, a_i, b_i in parts:
+    for (m, rows, cols, loc_i, a_i, b_i), prep in zip(parts, preps):
         sl = slice(k, k + len(rows))
-        out.append(_nearest_of(m, rows, cols, loc_i, a_i, b_i, qx[sl], qy[sl]))
+        out.append(_nearest_of(m, rows, cols, loc_i, a_i, b_i, qx[sl], qy[sl], prep.row_major_n))
         k += len(rows)
     return out
 
@@ -432,6 +434,11 @@ class _NearestPrep:
         self.amax = ellipses.semi_axes.max(axis=1)
         self.amin = ellipses.semi_axes.min(axis=1)
         self.indexed = n > 64 and m > 64
+        # per ellipse, once: what each candidate pair reads (ellipses.take per call rebuilt them,
+        # cos and sin included, for every pair)
+        self.cx, self.cy = ellipses.centers[:, 0], ellipses.centers[:, 1]
+        self.cos, self.sin = ellipses.cos, ellipses.sin
+        self.a, self.b = ellipses.semi_axes[:, 0], ellipses.semi_axes[:, 1]
         if self.indexed:
             from scipy.spatial import cKDTree
 
@@ -442,6 +449,12 @@ class _NearestPrep:
             self.big_idx = np.flatnonzero(big)
             self.small_amax = float(self.amax[~big].max()) if (~big).any() else 0.0
 
+    @property
+    def row_major_n(self) -> int:
+        """The ellipse count when candidates come in row-major order (all pairs pruned, not
+        the k-d tree's lists), else 0 (see :func:`_nearest_of`)."""
+        return 0 if self.indexed else self.n
+
     def step(self, chunk: int) -> int:
         return max(1, chunk // self.n) if not self.indexed else max(1, chunk // 64)
 
@@ -450,10 +463,15 @@ class _NearestPrep:
         ellipse's frame, and that ellipse's semi-axes: rows, cols, loc (k, 2), a, b."""
         ellipses, amax, amin = self.ellipses, self.amax, self.amin
         if not self.indexed:
-            dc = np.linalg.norm(pc[:, None, :] - ellipses.centers[None, :, :], axis=-1)
+            # |p - c| as np.linalg.norm computes it (the root of the sum of the two squares),
+            # with the differences kept: they are the candidates' offsets below
+            dx = pc[:, 0, None] - self.cx[None, :]
+            dy = pc[:, 1, None] - self.cy[None, :]
+            dc = np.sqrt(dx * dx + dy * dy)
             lower = dc - amax[None, :]
             upper = np.min(dc - amin[None, :], axis=1)
             cand_rows, cand_cols = np.nonzero(lower <= upper[:, None] + 1e-12 * (dc + amax[None, :]))
+            ox, oy = dx[cand_rows, cand_cols], dy[cand_rows, cand_cols]
         else:
             tree, n, big_idx = self.tree, self.n, self.big_idx
             # Upper bound from the few nearest centres, then every ellipse whose lower bound
@@ -477,15 +495,30 @@ class _NearestPrep:
             dc = np.hypot(pc[rows, 0] - ellipses.centers[cols, 0], pc[rows, 1] - ellipses.centers[cols, 1])
             keep = dc - amax[cols] <= upper[rows] + 1e-12 * (dc + amax[cols])
             cand_rows, cand_cols = rows[keep], cols[keep]
-        sub = ellipses.take(cand_cols)
-        loc = _local_pairs(pc[cand_rows], sub)
-        return cand_rows, cand_cols, loc, sub.semi_axes[:, 0], sub.semi_axes[:, 1]
+            ox = pc[cand_rows, 0] - self.cx[cand_cols]
+            oy = pc[cand_rows, 1] - self.cy[cand_cols]
+        # each point in its ellipse's frame: the arithmetic of _local_pairs, element by element
+        c, s = self.cos[cand_cols], self.sin[cand_cols]
+        loc = np.stack([ox * c + oy * s, -ox * s + oy * c], axis=1)
+        return cand_rows, cand_cols, loc, self.a[cand_cols], self.b[cand_cols]
 
 
-def _nearest_of(m: int, cand_rows, cand_cols, loc, a, b, qx, qy) -> tuple[np.ndarray, np.ndarray]:
-    """Per point of m, the smallest signed distance over its candidate pairs and that ellipse."""
+def _nearest_of(m: int, cand_rows, cand_cols, loc, a, b, qx, qy, n: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Per point of m, the smallest signed distance over its candidate pairs and that ellipse.
+
+    ``n`` (the number of ellipses) when the pairs are in row-major order (each point's
+    ellipses in increasing index): then a dense (m, n) table's argmin picks the same pair as
+    the stable sort by (point, distance), the first of equal distances."""
     d = np.hypot(loc[:, 0] - qx, loc[:, 1] - qy)
     d = np.where((loc[:, 0] / a) ** 2 + (loc[:, 1] / b) ** 2 < 1.0, -d, d)
+    if n and m * n <= 1_000_000 and len(d) and np.isfinite(d).all():
+        table = np.full((m, n), np.inf)
+        table[cand_rows, cand_cols] = d
+        blk_idx = np.argmin(table, axis=1)
+        blk = table[np.arange(m), blk_idx]
+        has = np.zeros(m, dtype=bool)
+        has[cand_rows] = True
+        return np.where(has, blk, np.inf), np.where(has, blk_idx, -1)
     blk = np.full(m, np.inf)
     blk_idx = np.full(m, -1, dtype=int)
     order = np.lexsort((d, cand_rows))

@@ -211,8 +211,10 @@ def _xy(path) -> np.ndarray:
     if len(p) < 2:
         return p
     extent = float(np.hypot(*(p.max(axis=0) - p.min(axis=0))))
-    keep = np.r_[True, np.hypot(*np.diff(p, axis=0).T) > DUPLICATE_TOL * extent]
-    return p[keep]
+    keep = np.empty(len(p), dtype=bool)
+    keep[0] = True
+    np.greater(np.hypot(*np.diff(p, axis=0).T), DUPLICATE_TOL * extent, out=keep[1:])
+    return p if keep.all() else p[keep]
 
 
 def _body_distance(points: np.ndarray, world: World) -> np.ndarray:
@@ -248,9 +250,21 @@ def clearance(world: World, path) -> dict[str, float | None]:
     """Minimum and arc-length-weighted mean clearance of the robot centre along the path, to the
     obstacle bodies (``min_clearance``, ``mean_clearance``) and to the safety covers
     (``min_cover_clearance``, ...). None for a world without obstacles (the clearance is infinite)."""
+    return _clearance_of(world, _xy(path))
+
+
+def _arc_length(p: np.ndarray) -> np.ndarray:
+    """Cumulative arc length at each vertex of a polyline (N, 2), 0 at the first."""
+    s = np.empty(len(p))
+    s[0] = 0.0
+    np.cumsum(np.hypot(*np.diff(p, axis=0).T), out=s[1:])
+    return s
+
+
+def _clearance_of(world: World, xy: np.ndarray) -> dict[str, float | None]:
+    """:func:`clearance` of the positions ``xy`` (repeated points already removed)."""
     out: dict[str, float | None] = dict.fromkeys(
         ("min_clearance", "mean_clearance", "min_cover_clearance", "mean_cover_clearance"))
-    xy = _xy(path)
     if not len(world.obstacles) or not len(xy):
         return out
     x0, y0, x1, y1 = world.bounds
@@ -258,8 +272,8 @@ def clearance(world: World, path) -> dict[str, float | None]:
     spacing = max(math.hypot(x1 - x0, y1 - y0) * CLEARANCE_SPACING, length / MAX_CLEARANCE_SAMPLES)
     pts, w = geometry.resample(xy, spacing)
     total = float(w.sum())
-    vertex_s = np.r_[0.0, np.cumsum(np.hypot(*np.diff(xy, axis=0).T))]
-    sample_s = np.r_[0.0, np.cumsum(np.hypot(*np.diff(pts, axis=0).T))]
+    vertex_s = _arc_length(xy)
+    sample_s = _arc_length(pts)
     ds = _distances(world, [pts, pts])
     mins = _refine_mins(world, xy, vertex_s, sample_s, ds)
     for prefix, d, best in zip(("", "cover_"), ds, mins):
@@ -320,7 +334,11 @@ def smoothness(path) -> dict[str, float | int | None]:
     ``cusps`` (heading changes above :data:`CUSP_ANGLE`), ``max_curvature`` (largest discrete
     curvature ``2 |turn| / (a + b)`` at a vertex between segments of lengths a and b) and
     ``smoothness`` (:func:`ompl_smoothness`)."""
-    xy = _xy(path)
+    return _smoothness_of(_xy(path))
+
+
+def _smoothness_of(xy: np.ndarray) -> dict[str, float | int | None]:
+    """:func:`smoothness` of the positions ``xy`` (repeated points already removed)."""
     if len(xy) < 2:
         return {"total_turning": None, "angle_over_length": None, "cusps": None,
                 "max_curvature": None, "smoothness": None}
@@ -416,8 +434,9 @@ def evaluate(world: World, result: PlanResult, optimal_length: float | None = No
         out["performance_index"] = length / world.straight_distance if world.straight_distance > 0 else None
         if status == "success" and optimal_length:
             out["optimality_ratio"] = length / optimal_length
-        out.update(clearance(world, path))
-        out.update(smoothness(path))
+        xy = _xy(path)  # once for both
+        out.update(_clearance_of(world, xy))
+        out.update(_smoothness_of(xy))
     trace = result.trace if isinstance(result.trace, Mapping) else {}
     out.update(trace_figures(trace))
     out.update(chord_figures(world, path if usable else None, trace, status))
@@ -472,6 +491,15 @@ def chord_vertices(path, starts, tol: float) -> list[int] | None:
     # the distances come from one array operation (the same values as one start at a time)
     dense = len(starts) * len(xy) <= 1_000_000
     dist = np.hypot(xy[None, :, 0] - starts[:, None, 0], xy[None, :, 1] - starts[:, None, 1]) if dense else None
+    if dist is not None and len(xy):
+        # each start's nearest vertex over the whole path (the first of equal ones); when these
+        # never go back, the search from the previous match finds the same vertex (nothing
+        # before it in the searched range is as near), so one argmin per row decides them all
+        first = np.argmin(dist, axis=1)
+        if np.all(first[1:] >= first[:-1]):
+            if np.any(dist[np.arange(len(starts)), first] > tol):
+                return None
+            return first.tolist()
     out: list[int] = []
     lo = 0
     for i, s in enumerate(starts):

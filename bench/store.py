@@ -40,6 +40,7 @@ __all__ = [
     "encode_path",
     "find_experiment",
     "in_run_order",
+    "json_text",
     "list_experiments",
     "load_runs",
     "load_worlds",
@@ -110,12 +111,46 @@ CREATE TABLE IF NOT EXISTS progress (
 """
 
 
+# zlib level of the path and trace blobs. Any level reads back the same (zlib.decompress); 1
+# instead of 6 costs 1.5-6 % more bytes and a third to a half of the time (a 475-point path of
+# 11 kB: 0.21 -> 0.16 ms; its 8 kB trace: 0.17 -> 0.07 ms), which the client pays for every run.
+BLOB_LEVEL = 1
+
+
 def encode_path(path: Any) -> tuple[int, int, bytes]:
     """(dims, points, blob): float64 little-endian, zlib-compressed (paths must round-trip exactly)."""
     p = np.asarray(path, dtype="<f8")
     if p.size == 0:
         return 2, 0, zlib.compress(b"")
-    return int(p.shape[1]), int(p.shape[0]), zlib.compress(np.ascontiguousarray(p).tobytes(), 6)
+    return int(p.shape[1]), int(p.shape[0]), zlib.compress(np.ascontiguousarray(p).tobytes(), BLOB_LEVEL)
+
+
+_SCALARS = frozenset({str, int, float, bool, type(None)})
+
+
+def _str_keys(x: Any) -> bool:
+    """Whether every mapping inside ``x`` (through dicts, lists and tuples) is a plain dict with
+    str keys: then the JSON of ``x`` and of ``jsonable(x)`` can differ only where json.dumps
+    refuses (a non-finite float, a numpy value, another mapping type)."""
+    if type(x) is dict:
+        for k, v in x.items():
+            if type(k) is not str or (type(v) not in _SCALARS and not _str_keys(v)):
+                return False
+        return True
+    if isinstance(x, (list, tuple)):
+        return all(type(v) in _SCALARS or _str_keys(v) for v in x)
+    return not isinstance(x, Mapping)  # a dict subclass or another mapping: jsonable converts it
+
+
+def json_text(x: Any) -> str:
+    """``json.dumps(jsonable(x))``, without building the plain copy when ``x`` is plain already
+    (as a run's trace from a worker is: the worker made it plain): the same text either way."""
+    if _str_keys(x):
+        try:
+            return json.dumps(x, allow_nan=False)
+        except (TypeError, ValueError):  # a numpy value, a non-finite float: jsonable's turn
+            pass
+    return json.dumps(jsonable(x))
 
 
 def decode_path(dims: int, points: int, blob: bytes) -> list[list[float]]:
@@ -465,7 +500,7 @@ class Store:
             dims, n, blob = encode_path(rec.path)
             c.execute("INSERT INTO paths VALUES (?, ?, ?, ?)", (rid, dims, n, blob))
             c.execute("INSERT INTO traces VALUES (?, ?)",
-                      (rid, zlib.compress(json.dumps(jsonable(dict(rec.trace))).encode(), 6)))
+                      (rid, zlib.compress(json_text(dict(rec.trace)).encode(), BLOB_LEVEL)))
             if rec.progress:
                 c.executemany("INSERT OR IGNORE INTO progress VALUES (?, ?, ?)",
                               [(rid, float(t), None if v is None else float(v)) for t, v in rec.progress])

@@ -697,3 +697,44 @@ def test_first_collision_with_box_pruning_equals_the_exact_test_on_every_pair():
         best = int(np.argmin(seg[hit] + t[hit]))
         assert got is not None and (got.segment, got.t, got.cover) == (int(seg[hit][best]), float(t[hit][best]),
                                                                         int(ell[hit][best]))
+
+
+def _nearest_of_by_sort(m, rows, cols, loc, a, b, qx, qy):
+    """_nearest_of's stable sort by (point, distance): the reference for its dense table."""
+    return g._nearest_of(m, rows, cols, loc, a, b, qx, qy)  # n omitted: the sort
+
+
+def test_nearest_of_dense_table_picks_what_the_sort_picks():
+    rng = np.random.default_rng(5)
+    m, n = 40, 6
+    pick = rng.random((m, n)) < 0.5
+    pick[[3, 17]] = False  # points without candidates: (inf, -1)
+    rows, cols = np.nonzero(pick)  # row-major, as the all-pairs pruning gives
+    k = len(rows)
+    a, b = rng.uniform(0.5, 2, k), rng.uniform(0.5, 2, k)
+    loc = rng.normal(0, 3, (k, 2))
+    # exact ties: two candidates of one point at the same distance (the same local point and axes)
+    same = np.flatnonzero(np.r_[False, rows[1:] == rows[:-1]])[:5]
+    loc[same], a[same], b[same] = loc[same - 1], a[same - 1], b[same - 1]
+    qx, qy = g._closest_local(loc[:, 0], loc[:, 1], a, b)
+    want = _nearest_of_by_sort(m, rows, cols, loc, a, b, qx, qy)
+    got = g._nearest_of(m, rows, cols, loc, a, b, qx, qy, n)
+    assert len(same) and set(range(m)) - set(rows.tolist())  # ties and empty rows are exercised
+    assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+    assert np.all(got[1][np.setdiff1d(np.arange(m), rows)] == -1)
+
+
+def test_nearest_distance_of_few_ellipses_equals_the_pairwise_exact_distance():
+    # the all-pairs pruning with offsets kept, and the dense table: the exact distance to every
+    # ellipse (signed_distance, in the world frame: equal to rounding), and the first of equal ones
+    rng = np.random.default_rng(9)
+    e = Ellipses.from_arrays(rng.uniform(0, 10, (9, 2)), rng.uniform(0.1, 3, (9, 2)), rng.uniform(-3, 3, 9))
+    twin = Ellipses.from_arrays(np.r_[e.centers, e.centers[:2]], np.r_[e.semi_axes, e.semi_axes[:2]],
+                                np.r_[e.angles, e.angles[:2]])  # ellipses 9, 10 repeat 0, 1: exact ties
+    pts = rng.uniform(-3, 13, (500, 2))
+    for ells in (e, twin):
+        d, j = g.nearest_cover_distance(pts, ells)
+        full = g.signed_distance(pts, ells)
+        assert np.allclose(d, full.min(axis=1), rtol=0, atol=1e-12)
+        assert np.allclose(d, full[np.arange(len(pts)), j], rtol=0, atol=1e-12)  # j is where it is
+    assert not np.isin(g.nearest_cover_distance(pts, twin)[1], [9, 10]).any()

@@ -344,3 +344,24 @@ def test_chord_vertices_match_each_start_searched_on_its_own(n):
     far[4] += 1.0  # not a vertex: no chords
     assert metrics.chord_vertices(path, far, 1e-9) is None is _chord_vertices_one_start_at_a_time(path, far, 1e-9)
     assert metrics.chord_vertices(path, starts[::-1], 1e-9) == _chord_vertices_one_start_at_a_time(path, starts[::-1], 1e-9)
+
+
+def test_chord_vertices_when_a_later_start_is_nearest_to_an_earlier_vertex():
+    # the path comes back past its second start: that start's nearest vertex overall (2, at
+    # distance 0) comes before the first match (3), so it is searched from the first match on
+    # and matches vertex 5, 1e-13 away (one argmin per start over the whole path would say 2)
+    path = [[0, 0], [1, 0], [2, 0], [3, 0], [3, 1], [2, 1e-13], [1, 1]]
+    starts = [[3, 0], [2, 0]]
+    assert metrics.chord_vertices(path, starts, 1e-9) == _chord_vertices_one_start_at_a_time(path, starts, 1e-9) \
+        == [3, 5]
+    assert metrics.chord_vertices(path, starts, 1e-14) is None  # vertex 5 is too far for this tolerance
+
+
+def test_evaluate_measures_clearance_and_smoothness_as_their_own_functions():
+    # evaluate removes the repeated points once for both; the figures are those of the functions
+    w = make_world([CIRCLE, {"id": "e", "ellipse": {"center": [5.1, 5.2], "semi_axes": [2, 0.6], "angle": 0.4}}])
+    rng = np.random.default_rng(4)
+    for path in ([[0, 3], [5, 2.5], [5, 2.5], [10, 3]], np.c_[np.linspace(0, 10, 60), rng.uniform(-3, 7, 60)]):
+        m = evaluate(w, result(path))
+        assert {k: m[k] for k in clearance(w, path)} == clearance(w, path)
+        assert {k: m[k] for k in smoothness(path)} == smoothness(path)

@@ -182,3 +182,34 @@ def test_runs_come_back_in_the_order_bench_run_printed_them():
                                                 ("w1", "b", "", 1), ("w1", "a", "", 1)])]
     got = [(r["world_hash"], r["label"] or r["planner"], r["seed"]) for r in in_run_order(runs, {"spec": spec})]
     assert got == [("w1", "b", 1), ("w1", "a fast", 1), ("w1", "a", 1), ("w1", "a", 2), ("w2", "b", 1)]
+
+
+def test_json_text_is_the_text_of_the_plain_copy():
+    import collections
+    import json
+
+    from bench.record import jsonable
+    from bench.store import json_text
+
+    cases = [
+        {"a": [1.5, 2, None, True, "s"], "b": {"c": [[1.0, 2.0], (3.0, 4.0)]}},  # plain: the fast path
+        {"nan": float("nan"), "inf": [float("-inf")]},  # non-finite: None
+        {"np": np.float32(0.1), "i": np.int64(3), "arr": np.arange(3.0), "b": np.bool_(True)},
+        {True: 1, None: 2, 1.5: 3, 2: 4},  # keys json.dumps would spell otherwise (true, null)
+        {"nested": [{"k": {False: 0}}]},
+        collections.OrderedDict([(1, "x")]),
+        {"f64": np.float64(2.5), "t": (1, (2, {"x": np.nan}))},
+        [],
+        "text",
+    ]
+    for x in cases:
+        assert json_text(x) == json.dumps(jsonable(x)), x
+
+
+def test_a_trace_round_trips_through_the_store_as_its_plain_copy(tmp_path):
+    db = tmp_path / "t.sqlite"
+    trace = {"a": [1.0, np.float64(2.5), float("nan")], "d": {True: np.int64(7)}, "s": "x"}
+    with Store(db) as s:
+        s.add_run(record(trace=trace))
+    (got,) = load_runs(db)
+    assert got["trace"] == {"a": [1.0, 2.5, None], "d": {"True": 7}, "s": "x"}
