@@ -4,7 +4,11 @@ Measures, as whole processes (``python -m bench run``, wall seconds, medians ove
 
 - ``startup``: ``bench run worlds/model4.json --planners dummy_target`` into a database that
   already holds model4's exact optimum (what a user re-running a world waits for), and the same
-  into a fresh database (the optimum is computed first);
+  into a fresh database (the optimum is computed first); beside them, in the same rounds, the
+  floor any such process stands on: ``python -c pass`` (the interpreter, site and the
+  environment's .pth files), ``python -c "import numpy"``, and the worker template's own
+  imports (``import numpy, bench.harness, bench.metrics`` from that checkout), which a worker
+  waits for before it can plan;
 - ``overhead``: a 600-run experiment (dummy_target on model4, seeds 1..600, ``--jobs 1``): wall
   time beyond planning per run, ``(wall(600 runs) - wall(1 run) - (sum of the 600 planning
   times - the 1 run's)) / 599``, i.e. without the one-off start-up;
@@ -87,6 +91,21 @@ def bench_run(checkout: Path, db: str, *extra: str) -> tuple[float, list[dict]]:
     return wall, [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
 
 
+FLOOR = {"python_c_pass_s": "pass", "python_import_numpy_s": "import numpy",
+         "template_imports_s": "import numpy, bench.harness, bench.metrics"}
+
+
+def python_c(checkout: Path, code: str) -> float:
+    """Wall seconds of ``python -c CODE`` as a whole process, from the checkout."""
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-c", code], cwd=checkout, env=_env(checkout), capture_output=True,
+                          text=True, check=False)
+    wall = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise SystemExit(f"{checkout}: python -c {code!r} failed: {proc.stderr.strip()[-500:]}")
+    return wall
+
+
 def seeds(n: int) -> list[str]:
     return ["--seed", *map(str, range(1, n + 1))]
 
@@ -98,7 +117,8 @@ def measure(checkout: Path, what: str, tmp: Path) -> dict[str, float]:
         bench_run(checkout, warm)  # stores model4's optimum
         w_warm, _ = bench_run(checkout, warm)
         w_fresh, _ = bench_run(checkout, str(tmp / f"{tag}-fresh.sqlite"))
-        return {"startup_cached_optimum_s": w_warm, "startup_fresh_db_s": w_fresh}
+        return {"startup_cached_optimum_s": w_warm, "startup_fresh_db_s": w_fresh,
+                **{k: python_c(checkout, code) for k, code in FLOOR.items()}}
     if what in ("overhead", "jobs"):
         db = str(tmp / f"{tag}.sqlite")
         bench_run(checkout, db)  # the optimum, cached for the timed runs
