@@ -472,11 +472,14 @@ def _discretise_arc(e: Ellipses, phi0: float, dphi: float, tol: float, exact: fl
         pieces *= 2
 
 
+MAX_BOUND_SLACK = 4.0  # past this slack (a bound of 5 straight distances), a round without a bound
+
 # Sane limits of each parameter: beyond them the graph's memory or rounding is not controlled
 # (issue 14: bitangent_samples=10^8 grew to 19.8 GB).
 PARAM_RANGES: dict[str, tuple[float, float]] = {
     "arc_tolerance": (1e-12, 1e-2),
     "bitangent_samples": (8, 4096),
+    "bound_slack": (0.0, MAX_BOUND_SLACK),
     "clearance_tol": (0.0, 1e-6),
     "dense_limit": (1, 100_000),
     "max_pairs": (1, 50_000_000),
@@ -495,7 +498,7 @@ class OptimalPlanner:
                                   "(bitangents + elliptic arcs), lazy A* or Dijkstra")
     stochastic: ClassVar[bool] = False
     complete: ClassVar[bool] = True  # exact: its no_solution proves the goal unreachable
-    version: ClassVar[str] = "2.1"
+    version: ClassVar[str] = "2.2"
     # Prove unreachability with bench.freespace before building the graph; False only to compare
     # the search's own answer with the proof (tests/test_freespace.py).
     prove_unreachable: ClassVar[bool] = True
@@ -505,6 +508,13 @@ class OptimalPlanner:
         "arc_tolerance": 1e-6,
         # Grid on the normal angle that brackets the roots of the bitangent equations.
         "bitangent_samples": 32,
+        # The lazy search's first length bound, as a fraction of the straight distance D to the goal
+        # disk: round k leaves out what only paths longer than D (1 + bound_slack 4^k) could use, and
+        # the first round that finds a path within its bound has the optimum (lazy_shortest_path).
+        # Speed only: every value gives the same answer; 0: no bound. Chosen by
+        # tools/tune_bound_slack.py on worlds other than the scaling and bundled ones
+        # (docs/data/bound_slack.csv).
+        "bound_slack": 0.003,
         # A segment or arc may graze a cover by this fraction of the world's scale (its bounds
         # diagonal) and still count as free.
         "clearance_tol": 2e-11,
@@ -522,6 +532,7 @@ class OptimalPlanner:
     # checked wherever a parameter is set (bench.planner.resolve_params): the bitangent grid's
     # size bounds the memory (1e8 samples grew to 19.8 GB), the arc tolerance is a fraction
     ranges: ClassVar[Mapping[str, Any]] = {"arc_tolerance": (1e-12, 0.1), "bitangent_samples": (4, 4096),
+                                           "bound_slack": (0.0, MAX_BOUND_SLACK),
                                            "clearance_tol": (0.0, None), "dense_limit": (1, 10**6),
                                            "search": SEARCHES}
 
@@ -588,7 +599,8 @@ class OptimalPlanner:
         else:
             try:
                 graph, d_goal, d_disk, seq, lookup, stats = lazy_shortest_path(
-                    world, int(p["bitangent_samples"]), tol, int(p["dense_limit"]), check)
+                    world, int(p["bitangent_samples"]), tol, int(p["dense_limit"]), check,
+                    float(p["bound_slack"]))
             except OutOfBudget as stop:
                 return PlanResult(start[None, :].copy(), "timeout", time.perf_counter() - t0,
                                   {"optimal_length": None, "stage": stop.stage},
@@ -714,6 +726,15 @@ def _truncate_at_disk(path: np.ndarray, goal: np.ndarray, r: float):
 # laid between its nodes. A free common tangent of covers i and j is found by whichever of the
 # two is opened first (the other one's visibility bound admits it too, see _CoverSight), so every
 # node of a cover exists when the cover is opened and its arcs are those of the full graph.
+#
+# A round with a length bound U (lazy_shortest_path, bound_slack) builds the same graph less what only
+# paths longer than U can use: covers whose bounding circle lies outside the ellipse
+# |s - p| + |p - g| - r <= U, pairs of covers and tangent segments whose straight-line lower bound
+# (start -> one end, the segment or the gap between the covers, the other end -> the disk, either way)
+# exceeds U, and nodes whose distance plus heuristic exceeds U. The rule is symmetric in the two covers
+# of a pair, so a tangent is left out by both or by neither; arcs join the nodes that exist, and an arc
+# over a left-out node is the sum of the two it replaces. Any path within U is therefore in the round's
+# graph, and a round that finds one has the whole graph's optimum.
 
 _FIRST_K = 128  # nearest covers the first visibility bound is built from (measured on the scaling worlds: 64 mostly needed a second round)
 _FAR = 4.0  # a bound this many times the k nearest covers' reach asks for more covers first
@@ -874,6 +895,10 @@ class _Sight:
             d = np.hypot(*(self.covers.centers[idx] - center).T) - pad - self.rho[idx]
             idx = np.sort(idx[d <= reach])
         return idx[idx != exclude]
+
+    def nearest(self, i: int, k: int) -> np.ndarray:
+        """The k covers whose centres are nearest cover i's, nearest first (not i)."""
+        return self._nearest(self.covers.centers[i], k, exclude=i)[0]
 
     def _nearest(self, center, k: int, exclude: int = -1) -> np.ndarray:
         n = len(self.covers)
@@ -1151,19 +1176,38 @@ class _CoverGrid:
         self.items = cover[order]
         self.start = np.searchsorted(cell[order], np.arange(self.shape[0] * self.shape[1] + 1))
 
-    def pairs(self, p0: np.ndarray, p1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(segment, cover) index pairs, each once, that include every cover each segment enters."""
+    def samples(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
+        """How many points :meth:`pairs` samples on each segment (spacing <= the cell)."""
         d = p1 - p0
-        m = np.floor(np.hypot(d[:, 0], d[:, 1]) / self.h).astype(int) + 2  # spacing <= h
+        return np.floor(np.hypot(d[:, 0], d[:, 1]) / self.h).astype(int) + 2
+
+    def pairs(self, p0: np.ndarray, p1: np.ndarray, j0: int = 0, j1: int | None = None,
+              m: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(segment, cover) index pairs, each once, that include every cover each segment enters.
+
+        With ``j0``, ``j1``: only from the samples j0 <= j < j1 of each segment's ``m`` (from
+        :meth:`samples`) samples, so that a segment can be listed piece by piece from its start:
+        the pairs of all pieces together are those of the whole segment."""
+        d = p1 - p0
+        if m is None:
+            m = self.samples(p0, p1)
         rows_out, cols_out = [], []
+        total = m
+        if j1 is not None or j0:
+            top = m if j1 is None else np.minimum(m, j1)
+            keep = np.nonzero(top > j0)[0]
+            p0, d, total, m_piece = p0[keep], d[keep], m[keep], top[keep] - j0
+        else:
+            keep, m_piece = None, m
+        m = m_piece
         ends = np.cumsum(m)
         s = 0
         while s < len(p0):
             e = max(s + 1, int(np.searchsorted(ends, (ends[s - 1] if s else 0) + self.MAX_SAMPLES, side="right")))
             mm = m[s:e]
             seg = np.repeat(np.arange(s, e), mm)
-            j = np.arange(int(mm.sum())) - np.repeat(np.cumsum(mm) - mm, mm)
-            t = j / (mm - 1)[seg - s]
+            j = np.arange(int(mm.sum())) - np.repeat(np.cumsum(mm) - mm, mm) + j0
+            t = j / (total[s:e] - 1)[seg - s]
             x = p0[seg] + t[:, None] * d[seg]
             c = np.floor((x - self.origin) / self.h).astype(int)
             ok = (c[:, 0] >= 0) & (c[:, 1] >= 0) & (c[:, 0] < self.shape[0]) & (c[:, 1] < self.shape[1])
@@ -1176,7 +1220,8 @@ class _CoverGrid:
             s = e
         if not rows_out:
             return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
-        return np.concatenate(rows_out), np.concatenate(cols_out)
+        rows = np.concatenate(rows_out)
+        return (rows if keep is None else keep[rows]), np.concatenate(cols_out)
 
 
 class _SegmentTest:
@@ -1241,21 +1286,34 @@ class _SegmentTest:
         if self.grid is None:
             self.grid = _CoverGrid(self.covers.centers, self.rho)
         free = np.ones(len(p0), dtype=bool)
-        rows, cols = self.grid.pairs(p0, p1)
-        if len(rows):
-            # the bounding-circle test, then the exact one, on the listed pairs only
-            blocked = np.zeros(len(rows), dtype=bool)
-            d = p1[rows] - p0[rows]
-            dd = np.einsum("kj,kj->k", d, d)
-            rel = self.covers.centers[cols] - p0[rows]
-            t = np.clip(np.einsum("kj,kj->k", rel, d) * np.divide(1.0, dd, out=np.zeros_like(dd), where=dd > 0),
-                        0.0, 1.0)
-            off = rel - t[:, None] * d
-            r = self.rho[cols] * (1.0 + 1e-9)
-            near = np.einsum("kj,kj->k", off, off) < r * r
-            blocked[near] = _pair_enters(p0[rows[near]], p1[rows[near]], self.covers, cols[near], self.tol)
-            free[rows[blocked]] = False
+        # The covers are listed piece by piece from each segment's start (windows of samples doubling
+        # in length), and the exact test of the whole segment runs on each piece's pairs: a blocked
+        # segment, most of them, is decided near where its blocker is, without listing the rest of
+        # its length (the pieces' pairs together are the whole segment's, so the answer is the same).
+        m = self.grid.samples(p0, p1)
+        alive = np.arange(len(p0))
+        j0, width = 0, self.WINDOW
+        while len(alive):
+            rows, cols = self.grid.pairs(p0[alive], p1[alive], j0, j0 + width, m[alive])
+            if len(rows):
+                rows = alive[rows]
+                # the bounding-circle test, then the exact one, on the listed pairs only
+                d = p1[rows] - p0[rows]
+                dd = np.einsum("kj,kj->k", d, d)
+                rel = self.covers.centers[cols] - p0[rows]
+                t = np.clip(np.einsum("kj,kj->k", rel, d) * np.divide(1.0, dd, out=np.zeros_like(dd), where=dd > 0),
+                            0.0, 1.0)
+                off = rel - t[:, None] * d
+                r = self.rho[cols] * (1.0 + 1e-9)
+                near = np.einsum("kj,kj->k", off, off) < r * r
+                hit = _pair_enters(p0[rows[near]], p1[rows[near]], self.covers, cols[near], self.tol)
+                free[rows[near][hit]] = False
+            j0 += width
+            width *= 2
+            alive = alive[free[alive] & (m[alive] > j0)]
         return free
+
+    WINDOW = 8  # samples (cells) in the first piece of a long segment listed from the grid
 
     def _blocked_by(self, p0: np.ndarray, p1: np.ndarray, near: np.ndarray) -> np.ndarray:
         """Whether each segment enters one of the covers ``near``: every pair, thinned by the covers'
@@ -1287,15 +1345,36 @@ class _LazyGraph:
 
     Nodes and edges are appended to lists; ``adj[u]`` holds (v, weight, edge id, reversed)."""
 
-    def __init__(self, world: World, samples: int, tol: float, dense_limit: int, check=None):
+    def __init__(self, world: World, samples: int, tol: float, dense_limit: int, check=None,
+                 bound: float = math.inf, shared: tuple | None = None):
         self.world, self.samples, self.tol = world, samples, tol
         self.goal = np.asarray(world.goal, dtype=float)
         self.goal_radius = float(world.goal_radius)
+        self.start = np.asarray(world.start[:2], dtype=float)
         self.check = check if check is not None else (lambda stage="": None)
         self.covers = world.covers
         n = len(self.covers)
-        self.sight = _Sight(world, tol, samples)
-        self.seg = _SegmentTest(self.covers, tol, dense_limit, self.sight.tree, self.sight.rho)
+        if shared is None:  # the sight bound and the segment test, kept across the search's rounds
+            sight = _Sight(world, tol, samples)
+            shared = (sight, _SegmentTest(self.covers, tol, dense_limit, sight.tree, sight.rho))
+        self.sight, self.seg = shared
+        # The length bound of this round (see lazy_shortest_path): what only a path longer than it can
+        # use is left out. Kept a relative 1e-9 above the round's bound, so that rounding in the lower
+        # bounds below can never drop what a path within the bound uses.
+        self.bound = bound
+        self.keep_below = bound * (1.0 + 1e-9) if math.isfinite(bound) else math.inf
+        if math.isfinite(bound) and n:
+            # a cover lies within the ellipse |s - p| + |p - g| - r <= bound only if its bounding circle
+            # does: |s - c| + |c - g| - 2 rho - r <= bound
+            c = self.covers.centers
+            lb = (np.hypot(*(c - self.start).T) + np.hypot(*(c - self.goal).T) - 2.0 * self.sight.rho
+                  - self.goal_radius)
+            self.in_bound = lb <= self.keep_below
+            # per cover, lower bounds on the straight distance from the start to it and from it to the disk
+            self.to_start = np.maximum(np.hypot(*(c - self.start).T) - self.sight.rho, 0.0)
+            self.to_disk = np.maximum(np.hypot(*(c - self.goal).T) - self.sight.rho - self.goal_radius, 0.0)
+        else:
+            self.in_bound = None
         self.boxes = self.covers.bounding_boxes() if n else np.zeros((0, 4))
         self.pos_chunks: list[np.ndarray] = []  # node positions, in the batches they were added in
         self.n_nodes = 0
@@ -1341,6 +1420,20 @@ class _LazyGraph:
             if both:
                 self.adj[b].append((a, ww, e, True))
 
+    def _hd(self, p: np.ndarray) -> np.ndarray:
+        return np.maximum(np.hypot(p[:, 0] - self.goal[0], p[:, 1] - self.goal[1]) - self.goal_radius, 0.0)
+
+    def within_bound(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
+        """Whether a path from the start to the goal disk along segment p0 -> p1, either way, can be
+        within the round's bound: its length is at least |p0 p1| + the straight distances from the
+        start to one end and from the other end to the disk."""
+        if not math.isfinite(self.bound):
+            return np.ones(len(p0), dtype=bool)
+        seg = np.hypot(*(p1 - p0).T)
+        s0 = np.hypot(*(p0 - self.start).T)
+        s1 = np.hypot(*(p1 - self.start).T)
+        return seg + np.minimum(s0 + self._hd(p1), s1 + self._hd(p0)) <= self.keep_below
+
     def free_segments(self, p0: np.ndarray, p1: np.ndarray, first: np.ndarray | None = None) -> np.ndarray:
         """Both ends in the box (then the whole segment is) and no cover entered (``first``: the
         covers to test first, see _SegmentTest.free)."""
@@ -1356,32 +1449,58 @@ class _LazyGraph:
         first = self.sight.last_near
         if not len(idx):
             return np.zeros(0, dtype=int)
+        if self.in_bound is not None:
+            idx = idx[self.in_bound[idx]]
         ph = tangents.tangent_anomalies(x, self.covers.take(idx))
         ok = np.isfinite(ph).all(axis=1)
         idx, ph = idx[ok], ph[ok]
-        e = self.covers.take(idx)
         cov = np.concatenate([idx, idx])
         phs = np.concatenate([ph[:, 0], ph[:, 1]])
         pts = _boundary_points(self.covers.take(cov), phs)
-        free = self.free_segments(np.broadcast_to(x, pts.shape).copy(), pts, first)
-        del e
+        xs = np.broadcast_to(x, pts.shape).copy()
+        free = self.within_bound(xs, pts)
+        if free.any():
+            free[free] = self.free_segments(xs[free], pts[free], first)
         new = self.add_nodes(pts[free], cov[free], phs[free])
         self.add_edges(np.full(len(new), node), new, np.hypot(*(pts[free] - x).T), SEGMENT)
         return new
+
+    # With a length bound, a cover's candidates are the unopened covers within it that a path within
+    # it could join to the cover; up to this many, their tangents are tested without the sight bound
+    # (which then costs more than it saves). Chosen by tools/tune_bound_slack.py with bound_slack.
+    SIGHT_FROM = 1024
 
     # -- opening a cover
     def open(self, i: int) -> None:
         """Common tangents of cover i with the unopened covers it can see, then its free arcs."""
         self.opened[i] = True
         self.n_open += 1
-        cand = self.sight.from_cover(i)
-        first = self.sight.last_near
-        cand = cand[~self.opened[cand]]
+        cand = None
+        if self.in_bound is not None:
+            inside = np.nonzero(self.in_bound & ~self.opened)[0]
+            # a path along a common tangent of i and j, either way, is at least as long as the straight
+            # lines from the start to one cover, between the two and from the other to the disk
+            gap = np.maximum(np.hypot(*(self.covers.centers[inside] - self.covers.centers[i]).T)
+                             - self.sight.rho[inside] - self.sight.rho[i], 0.0)
+            lb = gap + np.minimum(self.to_start[i] + self.to_disk[inside], self.to_start[inside] + self.to_disk[i])
+            inside = inside[lb <= self.keep_below]
+            if len(inside) <= self.SIGHT_FROM:
+                # few covers within the bound: testing their tangents costs less than the sight bound
+                cand = inside
+                first = self.sight.nearest(i, _SegmentTest.FIRST_NEAR)
+        if cand is None:
+            cand = self.sight.from_cover(i)
+            first = self.sight.last_near
+            cand = cand[~self.opened[cand]]
+            if self.in_bound is not None:
+                cand = np.intersect1d(cand, inside, assume_unique=True)
         self.check("opening a cover: common tangents")
         if len(cand):
             bt = self.sight.pairs.bitangents(i, cand)
             if len(bt):
-                free = self.free_segments(bt.p1, bt.p2, first)
+                free = self.within_bound(bt.p1, bt.p2)
+                if free.any():
+                    free[free] = self.free_segments(bt.p1[free], bt.p2[free], first)
                 if free.any():
                     j = cand[bt.pair[free]]
                     a = self.add_nodes(bt.p1[free], i, bt.phi1[free])
@@ -1417,7 +1536,7 @@ class _LazyGraph:
 
 
 def lazy_shortest_path(world: World, samples: int = 32, tol: float | None = None, dense_limit: int = 40,
-                       check=None):
+                       check=None, bound_slack: float = 0.0):
     """A* from the start to the goal disk over the tangent graph, generated as it is explored.
 
     The heuristic is the Euclidean distance to the goal disk (consistent: every edge is at least as
@@ -1428,17 +1547,55 @@ def lazy_shortest_path(world: World, samples: int = 32, tol: float | None = None
     (its distance is ``length_to_goal_point``). Returns (graph so far, distance to the goal point,
     distance to the disk, node sequence or None, edge lookup for the sequence, statistics) like
     :func:`shortest_path`; raises :class:`OutOfBudget` from ``check``.
-    """
-    import heapq
 
+    ``bound_slack`` > 0: the search runs in rounds, round k with the length bound
+    U_k = D (1 + bound_slack 4^k), D the straight distance from the start to the goal disk; a round
+    leaves out every cover, tangent and node that only a path longer than U_k could use (their
+    straight-line lower bounds exceed it). A round that finds the disk and the goal point within U_k
+    has found the optimum of the whole graph (anything left out is longer); otherwise the next
+    round's bound is four times the slack, until a slack over MAX_BOUND_SLACK, then a round without a
+    bound. 0: one round without a bound. The tangents of pairs are computed once for all rounds.
+    """
     if tol is None:
         tol = OptimalPlanner.defaults["clearance_tol"] * world.scale
+    s = np.asarray(world.start[:2], dtype=float)
+    g = np.asarray(world.goal, dtype=float)
+    r = float(world.goal_radius)
+    straight = max(math.dist(s, g) - r, 0.0)
+    shared = None
+    total = {"covers_opened": 0, "cover_openings": 0, "settled": 0}
+    ever = np.zeros(len(world.covers), dtype=bool)  # covers opened in any round
+    slack = float(bound_slack)
+    rounds = 0
+    while True:
+        bound = straight * (1.0 + slack) if 0.0 < slack <= MAX_BOUND_SLACK and straight > 0 else math.inf
+        rounds += 1
+        graph, d_goal, d_disk, seq, lookup, stats, shared = _lazy_round(world, samples, tol, dense_limit,
+                                                                         check, bound, shared)
+        ever |= stats.pop("opened")
+        total["cover_openings"] += stats["covers_opened"]
+        total["settled"] += stats["settled"]
+        # (the loader keeps the goal point out of every cover; a goal point the disk's paths cannot
+        # reach, in a pocket of covers, takes the rounds up to the unbounded one)
+        if not math.isfinite(bound) or (d_disk <= bound and d_goal <= bound):
+            break
+        slack *= 4.0
+    total["covers_opened"] = int(ever.sum())
+    total["bound_rounds"] = rounds
+    total["bound"] = bound if math.isfinite(bound) else None
+    return graph, d_goal, d_disk, seq, lookup, total
+
+
+def _lazy_round(world: World, samples: int, tol: float, dense_limit: int, check, bound: float, shared):
+    """One round of :func:`lazy_shortest_path` with length bound ``bound`` (inf: none)."""
+    import heapq
+
     covers = world.covers
     n = len(covers)
     s = np.asarray(world.start[:2], dtype=float)
     g = np.asarray(world.goal, dtype=float)
     r = float(world.goal_radius)
-    G = _LazyGraph(world, samples, tol, dense_limit, check)
+    G = _LazyGraph(world, samples, tol, dense_limit, check, bound, shared)
     G.sight.check = G.seg.check = check
     G.add_nodes(np.stack([s, g, g]), -1, 0.0)  # start, goal, disk (virtual)
     sinks: list[np.ndarray] = []
@@ -1466,6 +1623,8 @@ def lazy_shortest_path(world: World, samples: int = 32, tol: float | None = None
         G.tangents_from_point(0, s)
         # Goal tangents: kept if the segment to the goal or its radial part outside the disk is free.
         idx = G.sight.from_point(g, beyond=r)
+        if G.in_bound is not None:
+            idx = idx[G.in_bound[idx]]
         if len(idx):
             ph = tangents.tangent_anomalies(g, covers.take(idx))
             ok = np.isfinite(ph).all(axis=1)
@@ -1522,6 +1681,7 @@ def lazy_shortest_path(world: World, samples: int = 32, tol: float | None = None
     pred: dict[int, tuple[int, int, bool]] = {}
     done: set[int] = set()
     heap = [(h(0), 0.0, 0)]
+    keep = G.keep_below  # a node whose path plus straight line to the disk exceeds the bound is not queued
     d_goal = d_disk = math.inf
     pops = 0
     while heap:
@@ -1546,14 +1706,14 @@ def lazy_shortest_path(world: World, samples: int = 32, tol: float | None = None
             G.open(c)
         for v, w, e, rev in G.adj[u]:
             nd = du + w
-            if nd < dist.get(v, math.inf):
+            if nd < dist.get(v, math.inf) and nd + h(v) <= keep:
                 dist[v] = nd
                 pred[v] = (u, e, rev)
                 heapq.heappush(heap, (nd + h(v), nd, v))
     graph = G.graph()
-    stats = {"covers_opened": G.n_open, "settled": pops}
+    stats = {"covers_opened": G.n_open, "settled": pops, "opened": G.opened}
     if not math.isfinite(d_disk):
-        return graph, d_goal, d_disk, None, {}, stats
+        return graph, d_goal, d_disk, None, {}, stats, (G.sight, G.seg)
     seq, lookup = [], {}
     u = 2
     while u != 0:
@@ -1562,4 +1722,4 @@ def lazy_shortest_path(world: World, samples: int = 32, tol: float | None = None
             lookup[(a, u)] = (e, rev)
         seq.append(a)
         u = a
-    return graph, d_goal, d_disk, seq[::-1], lookup, stats
+    return graph, d_goal, d_disk, seq[::-1], lookup, stats, (G.sight, G.seg)

@@ -495,7 +495,8 @@ def test_optimal_search_is_a_choice():
 
 @pytest.mark.parametrize("key, value", [("bitangent_samples", 100_000_000), ("bitangent_samples", 2),
                                          ("arc_tolerance", 0.0), ("clearance_tol", -1.0),
-                                         ("max_pairs", 10**12), ("dense_limit", 0)])
+                                         ("max_pairs", 10**12), ("dense_limit", 0), ("bound_slack", -0.1),
+                                         ("bound_slack", 5.0)])
 def test_optimal_parameters_are_range_checked(key, value):
     """bitangent_samples=10^8 grew to 19.8 GB on main."""
     from bench.planner import ParamError
@@ -611,6 +612,66 @@ def test_lazy_search_opens_only_covers_it_reaches():
     w = parse_world(world_doc(obs, bounds=(0, 0, 70, 12), start=(1, 6), goal=(19, 6)))
     _, lazy = _same_answer(w)
     assert lazy.trace["covers_opened"] <= 1
+
+
+# ---- the length bound (bound_slack): rounds of the lazy search that leave out what only longer paths use
+
+
+def _bounded(slack: float) -> OptimalPlanner:
+    planner = OptimalPlanner(search="lazy_astar", bound_slack=slack)
+    planner.prove_unreachable = False
+    return planner
+
+
+def _bent_world(seed: int = 11):
+    """A wall with an opening and 150 random obstacles: the route bends (optimum ~1.26 straight
+    distances), so a small first bound fails and the search needs several rounds."""
+    from bench.generate import generate_world
+
+    return parse_world(generate_world("wall", seed, 0, checker=None, obstacles=150, size=(80.0, 80.0)).doc)
+
+
+@pytest.mark.parametrize("slack", [0.0, 0.001, 0.1, 4.0])
+def test_every_bound_slack_gives_the_full_graphs_answer(slack):
+    """The bound changes what is built, never the answer: each slack, on a bent and a straight world,
+    gives the whole graph's lengths to 1e-9."""
+    for w in (_bent_world(), parse_world(_random_circles(150, seed=3))):
+        full = _searched("full_graph").plan(w, seed=0, budget=60.0)
+        res = _bounded(slack).plan(w, seed=0, budget=60.0)
+        assert res.status == full.status == "success"
+        for key in ("optimal_length", "length_to_goal_point"):
+            assert res.trace[key] == pytest.approx(full.trace[key], rel=1e-9, abs=0.0), (w.name, slack, key)
+        if slack == 0.0:
+            assert res.trace["bound_rounds"] == 1 and res.trace["bound"] is None
+
+
+def test_bounded_rounds_grow_until_the_optimum_fits():
+    """From a bound below the optimum the rounds widen it (x4 slack) until the optimum is within it:
+    the accepted round's bound holds the path, the one before did not, and the answer is the whole
+    graph's."""
+    w = _bent_world()
+    straight = math.dist(w.start[:2], w.goal) - w.goal_radius
+    res = _bounded(0.001).plan(w, seed=0, budget=60.0)
+    full = _searched("full_graph").plan(w, seed=0, budget=60.0)
+    L = res.trace["optimal_length"]
+    assert L == pytest.approx(full.trace["optimal_length"], rel=1e-9, abs=0.0)
+    k = res.trace["bound_rounds"]
+    assert k >= 3
+    assert res.trace["bound"] == pytest.approx(straight * (1 + 0.001 * 4 ** (k - 1)))
+    assert res.trace["length_to_goal_point"] <= res.trace["bound"]
+    assert L > straight * (1 + 0.001 * 4 ** (k - 2))  # the round before could not hold it
+    assert res.trace["cover_openings"] >= res.trace["covers_opened"] > 0
+
+
+def test_the_bound_prunes_the_graph():
+    """On a world whose route is nearly straight the first round's bound holds the optimum and leaves
+    out most of the graph (otherwise the bound would be doing nothing)."""
+    w = parse_world(_random_circles(400, seed=4))
+    off = _bounded(0.0).plan(w, seed=0, budget=60.0)
+    on = _bounded(OptimalPlanner.defaults["bound_slack"]).plan(w, seed=0, budget=60.0)
+    assert on.trace["optimal_length"] == pytest.approx(off.trace["optimal_length"], rel=1e-9, abs=0.0)
+    assert on.trace["bound_rounds"] <= 2
+    assert on.trace["nodes"] < 0.5 * off.trace["nodes"]
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -775,6 +836,36 @@ def test_cover_grid_lists_every_cover_a_segment_enters():
     need = set(zip(ii[hit].tolist(), jj[hit].tolist()))
     assert len(need) > 1000 and need <= listed
     assert len(listed) < 0.2 * len(p0) * n  # and it prunes
+    # listed piece by piece from the start (as _SegmentTest.free does), the same pairs
+    m = grid.samples(p0, p1)
+    pieces, j0, width = set(), 0, 3
+    while j0 < m.max():
+        r, c = grid.pairs(p0, p1, j0, j0 + width, m)
+        pieces |= set(zip(r.tolist(), c.tolist()))
+        j0, width = j0 + width, 2 * width
+    assert pieces == listed
+
+
+def test_segment_test_by_pieces_gives_the_same_answers():
+    """_SegmentTest.free lists a long segment's covers piece by piece and stops at a blocker: the same
+    answers as one listing of the whole segment, on long segments through a 2,000-cover field."""
+    from planners.optimal import _SegmentTest, _Sight
+
+    w = parse_world(_random_circles(2000, seed=6))
+    tol = OptimalPlanner.defaults["clearance_tol"] * w.scale
+    sight = _Sight(w, tol)
+    rng = np.random.default_rng(7)
+    L = w.bounds[2]
+    p0, p1 = rng.uniform(0, L, (4000, 2)), rng.uniform(0, L, (4000, 2))
+    p1[:2000] = p0[:2000] + rng.normal(0, 8, (2000, 2))  # short ones, often free
+    answers = []
+    for window in (1, 8, 10**9):
+        seg = _SegmentTest(w.covers, tol, 40, sight.tree, sight.rho)
+        seg.WINDOW = window
+        seg.DENSE_PAIRS = 0  # every batch through the grid
+        answers.append(seg.free(p0, p1))
+    assert np.array_equal(answers[0], answers[2]) and np.array_equal(answers[1], answers[2])
+    assert 100 < answers[2].sum() < len(p0) - 100  # both kinds of answer occur
 
 
 def test_tangent_wall_bounds_equal_wall_bounds():

@@ -78,13 +78,13 @@ STEP_KEYS = {"dummy_target": "sim_time", "potential_field": "field_evaluations",
              "ompl_rrtstar_dubins": "motion_checks"}
 
 
-def make_world(n: int, family: str = "strip"):
+def make_world(n: int, family: str = "strip", seed: int = SEED):
     """The scaling world of ``n`` obstacles: a 40-high strip (``strip``) or a square (``square``), both
     of one obstacle per AREA_PER_OBSTACLE square units, with the random kind's obstacles at the scale
     of its 40-high default."""
     if family == "strip":
         size = (max(HEIGHT, LENGTH_PER_OBSTACLE * n), HEIGHT)
-        g = generate_world("random", SEED, 0, checker=None, obstacles=n, size=size)
+        g = generate_world("random", seed, 0, checker=None, obstacles=n, size=size)
         doc = dict(g.doc, name=f"random_n{n}")
         return parse_world(doc, f"<scaling n={n}>")
     if family != "square":
@@ -93,12 +93,12 @@ def make_world(n: int, family: str = "strip"):
     # number per area but not their size; so the square's obstacles are drawn here with the random
     # kind's own sampler at scale 1 (semi-major 0.5-2.5, minor/major 0.2-1, uniform rotation).
     side = max(HEIGHT, math.sqrt(AREA_PER_OBSTACLE * n))
-    rng = np.random.default_rng([SEED, n])
+    rng = np.random.default_rng([seed, n])
     start, goal = (EDGE_MARGIN, side / 2), (side - EDGE_MARGIN, side / 2)
     bodies = _random_ellipses(rng, n, (0.0, 0.0, side, side), (0.5, 2.5), (0.2, 1.0), [start, goal],
                               SAFETY, CLEARANCE_RADII * ROBOT_RADIUS)
     doc = {"format": "navbench-world/1", "name": f"random_square_n{n}",
-           "description": f"{n} random ellipses on a {side:.1f} square (tools/scaling.py, family square, seed {SEED})",
+           "description": f"{n} random ellipses on a {side:.1f} square (tools/scaling.py, family square, seed {seed})",
            "bounds": [0.0, 0.0, side, side], "start": [start[0], start[1], 0.0], "goal": list(goal),
            "goal_radius": COMMON["goal_radius"], "robot_radius": ROBOT_RADIUS, "safety": SAFETY,
            "obstacles": [{"id": f"o{k}", "ellipse": {"center": [b[0], b[1]], "semi_axes": [b[2], b[3]], "angle": b[4]}}
