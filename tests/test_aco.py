@@ -78,7 +78,11 @@ def test_roadmap_nodes_and_edges_are_free(model4):
 
 @pytest.mark.parametrize("kind", ["distance", "astar"])
 def test_a_solved_path_is_feasible_and_progress_improves(model4, kind):
-    r = ACOPlanner(**{**ACOPlanner.defaults, "heuristic": kind}).plan(model4, seed=1, budget=0.3)
+    # 24 colony iterations, as at the default rate with a 0.3 s budget, but with twice its CPU time to
+    # run them in (about 0.26 s on a quiet machine: at the default rate a loaded one ran out of budget)
+    rate = ACOPlanner.defaults["iterations_per_second"] / 2
+    r = ACOPlanner(**{**ACOPlanner.defaults, "heuristic": kind, "iterations_per_second": rate}).plan(
+        model4, seed=1, budget=0.6)
     assert r.status == "success" and metrics.judge(model4, r)[0] == "success"
     costs = [c for _, c in metrics.trace_figures(r.trace)["progress"]]
     assert costs and all(a > b for a, b in itertools.pairwise(costs))
