@@ -927,21 +927,39 @@ class _Sight:
                 # large would hold a good part of the world, so first look at more covers
                 k = min(n, 2 * k)
                 continue
-            cand = self.candidates(center, bound.max, pad, exclude)
-            if len(cand):
-                d = self.covers.centers[cand] - center
-                dist = np.hypot(d[:, 0], d[:, 1])
-                size = pad + self.rho[cand]
-                with np.errstate(invalid="ignore", divide="ignore"):
-                    half = np.where(dist > size, np.arcsin(np.clip(size / dist, 0.0, 1.0)), np.pi)
-                # + a relative pad so that rounding in the angle cannot drop a cover
-                half = np.where(half < np.pi, half * (1 + 1e-9) + 1e-12, half)
-                cand = cand[bound.within(np.arctan2(d[:, 1], d[:, 0]), half, dist - size)]
+            cand = self._admitted(bound, center, pad, self.candidates(center, bound.max, pad, exclude))
             if k >= n or len(cand) <= 2 * k:
                 return cand
             if self.check is not None:
                 self.check("visibility bound")
             k = min(n, 2 * k)
+
+    def _admitted(self, bound, center, pad: float, cand: np.ndarray) -> np.ndarray:
+        """The covers of ``cand`` that some ray the bound allows could reach: those whose direction
+        from ``center`` (within the angle their size and ``pad`` allow) has a ray free far enough."""
+        if not len(cand):
+            return cand
+        d = self.covers.centers[cand] - center
+        dist = np.hypot(d[:, 0], d[:, 1])
+        size = pad + self.rho[cand]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            half = np.where(dist > size, np.arcsin(np.clip(size / dist, 0.0, 1.0)), np.pi)
+        # + a relative pad so that rounding in the angle cannot drop a cover
+        half = np.where(half < np.pi, half * (1 + 1e-9) + 1e-12, half)
+        return cand[bound.within(np.arctan2(d[:, 1], d[:, 0]), half, dist - size)]
+
+    def from_cover_among(self, i: int, among: np.ndarray, k: int) -> np.ndarray:
+        """The covers of ``among`` a free common tangent of cover ``i`` can reach, by the sight bound
+        from the ``k`` covers nearest i alone (a bound from any blockers is a bound: fewer make it
+        looser, never wrong); ``last_near`` is set to them. For a round with a length bound, whose
+        candidates are already few: the bound is built once, not grown."""
+        if len(self.covers) < 2 or not len(among):
+            self.last_near = None
+            return among
+        c = self.covers.centers[i]
+        near = self._nearest(c, k, exclude=i)[0]
+        self.last_near = near
+        return self._admitted(self._cover_bound(i, near), c, float(self.rho[i]), among)
 
     # -- from a point: rays in every direction
     def from_point(self, x: np.ndarray, beyond: float = 0.0) -> np.ndarray:
@@ -1465,17 +1483,11 @@ class _LazyGraph:
         self.add_edges(np.full(len(new), node), new, np.hypot(*(pts[free] - x).T), SEGMENT)
         return new
 
-    # With a length bound, a cover's candidates are the unopened covers within it that a path within
-    # it could join to the cover; up to this many, their tangents are tested without the sight bound
-    # (which then costs more than it saves). Chosen by tools/tune_bound_slack.py with bound_slack.
-    SIGHT_FROM = 1024
-
     # -- opening a cover
     def open(self, i: int) -> None:
         """Common tangents of cover i with the unopened covers it can see, then its free arcs."""
         self.opened[i] = True
         self.n_open += 1
-        cand = None
         if self.in_bound is not None:
             inside = np.nonzero(self.in_bound & ~self.opened)[0]
             # a path along a common tangent of i and j, either way, is at least as long as the straight
@@ -1483,17 +1495,14 @@ class _LazyGraph:
             gap = np.maximum(np.hypot(*(self.covers.centers[inside] - self.covers.centers[i]).T)
                              - self.sight.rho[inside] - self.sight.rho[i], 0.0)
             lb = gap + np.minimum(self.to_start[i] + self.to_disk[inside], self.to_start[inside] + self.to_disk[i])
-            inside = inside[lb <= self.keep_below]
-            if len(inside) <= self.SIGHT_FROM:
-                # few covers within the bound: testing their tangents costs less than the sight bound
-                cand = inside
-                first = self.sight.nearest(i, _SegmentTest.FIRST_NEAR)
-        if cand is None:
+            # then the sight bound from the _FIRST_K nearest covers, built once (from_cover grows it
+            # until it admits few covers: on candidates the length bound has thinned, that costs
+            # more than it saves)
+            cand = self.sight.from_cover_among(i, inside[lb <= self.keep_below], _FIRST_K)
+        else:
             cand = self.sight.from_cover(i)
-            first = self.sight.last_near
             cand = cand[~self.opened[cand]]
-            if self.in_bound is not None:
-                cand = np.intersect1d(cand, inside, assume_unique=True)
+        first = self.sight.last_near
         self.check("opening a cover: common tangents")
         if len(cand):
             bt = self.sight.pairs.bitangents(i, cand)

@@ -693,10 +693,17 @@ def test_visibility_bound_keeps_every_cover_a_free_tangent_reaches(seed):
         needed[int(ii[p])].add(int(jj[p]))
         needed[int(jj[p])].add(int(ii[p]))
     dropped = 0
+    among_dropped = 0
     for i in range(n):
         sight = set(G.sight.from_cover(i).tolist())
         assert needed[i] <= sight, (i, needed[i] - sight)
         dropped += n - 1 - len(sight)
+        # the bound from the nearest few covers alone, as a round with a length bound builds it
+        others = np.delete(np.arange(n), i)
+        among = set(G.sight.from_cover_among(i, others, 6).tolist())
+        assert needed[i] <= among <= set(others.tolist()), (i, needed[i] - among)
+        among_dropped += n - 1 - len(among)
+    assert among_dropped > 0
     assert sum(map(len, needed.values())) > 0
     # and from a point: every cover a free tangent from the start reaches
     s = np.asarray(w.start[:2])
