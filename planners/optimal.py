@@ -907,14 +907,14 @@ class _Sight:
         idx, dist = np.atleast_1d(idx), np.atleast_1d(dist)
         return idx[idx != exclude], float(dist.max())
 
-    def _grow(self, bound_of, center, pad: float, exclude: int = -1) -> np.ndarray:
+    def _grow(self, bound_of, center, pad: float, exclude: int = -1, among: np.ndarray | None = None) -> np.ndarray:
         """The candidates admitted by the bound from the k nearest covers, k growing until they are
         few compared with k (or every cover was used): the covers within the bound's largest reach,
         then those whose direction from ``center`` (within the angle their size and ``pad`` allow)
-        has a ray free far enough."""
+        has a ray free far enough. ``among``: only these covers are candidates (sorted indices)."""
         n = len(self.covers) - (exclude >= 0)
         if n <= self.first_k:  # a bound from all the covers would admit about all of them anyway
-            idx = np.arange(len(self.covers))
+            idx = np.arange(len(self.covers)) if among is None else among
             self.last_near = None
             return idx[idx != exclude]
         k = min(n, self.first_k)
@@ -922,12 +922,18 @@ class _Sight:
             near, reach = self._nearest(center, k, exclude)
             self.last_near = near
             bound = bound_of(near)
-            if k < n and bound.max > _FAR * (reach + pad):
+            if among is None and k < n and bound.max > _FAR * (reach + pad):
                 # some rays run past the nearest covers (blocked only by far walls): a ball that
-                # large would hold a good part of the world, so first look at more covers
+                # large would hold a good part of the world, so first look at more covers (not
+                # for a given few candidates: no ball is queried then)
                 k = min(n, 2 * k)
                 continue
-            cand = self._admitted(bound, center, pad, self.candidates(center, bound.max, pad, exclude))
+            if among is None:
+                pool = self.candidates(center, bound.max, pad, exclude)
+            else:
+                pool = among[np.hypot(*(self.covers.centers[among] - center).T) - pad - self.rho[among] <= bound.max]
+                pool = pool[pool != exclude]
+            cand = self._admitted(bound, center, pad, pool)
             if k >= n or len(cand) <= 2 * k:
                 return cand
             if self.check is not None:
@@ -948,18 +954,16 @@ class _Sight:
         half = np.where(half < np.pi, half * (1 + 1e-9) + 1e-12, half)
         return cand[bound.within(np.arctan2(d[:, 1], d[:, 0]), half, dist - size)]
 
-    def from_cover_among(self, i: int, among: np.ndarray, k: int) -> np.ndarray:
-        """The covers of ``among`` a free common tangent of cover ``i`` can reach, by the sight bound
-        from the ``k`` covers nearest i alone (a bound from any blockers is a bound: fewer make it
-        looser, never wrong); ``last_near`` is set to them. For a round with a length bound, whose
-        candidates are already few: the bound is built once, not grown."""
+    def from_cover_among(self, i: int, among: np.ndarray) -> np.ndarray:
+        """The covers of ``among`` (sorted) a free common tangent of cover ``i`` can reach: the sight
+        bound of :meth:`from_cover`, grown until it admits few of them (a bound from any blockers is
+        a bound: fewer make it looser, never wrong). For a round with a length bound, whose
+        candidates are already thinned: the bound grows only when many of them pass it."""
         if len(self.covers) < 2 or not len(among):
             self.last_near = None
             return among
         c = self.covers.centers[i]
-        near = self._nearest(c, k, exclude=i)[0]
-        self.last_near = near
-        return self._admitted(self._cover_bound(i, near), c, float(self.rho[i]), among)
+        return self._grow(lambda idx: self._cover_bound(i, idx), c, float(self.rho[i]), exclude=i, among=among)
 
     # -- from a point: rays in every direction
     def from_point(self, x: np.ndarray, beyond: float = 0.0) -> np.ndarray:
@@ -1495,10 +1499,8 @@ class _LazyGraph:
             gap = np.maximum(np.hypot(*(self.covers.centers[inside] - self.covers.centers[i]).T)
                              - self.sight.rho[inside] - self.sight.rho[i], 0.0)
             lb = gap + np.minimum(self.to_start[i] + self.to_disk[inside], self.to_start[inside] + self.to_disk[i])
-            # then the sight bound from the _FIRST_K nearest covers, built once (from_cover grows it
-            # until it admits few covers: on candidates the length bound has thinned, that costs
-            # more than it saves)
-            cand = self.sight.from_cover_among(i, inside[lb <= self.keep_below], _FIRST_K)
+            # then the sight bound on those alone (it grows only while many of them pass it)
+            cand = self.sight.from_cover_among(i, inside[lb <= self.keep_below])
         else:
             cand = self.sight.from_cover(i)
             cand = cand[~self.opened[cand]]

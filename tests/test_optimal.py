@@ -700,7 +700,7 @@ def test_visibility_bound_keeps_every_cover_a_free_tangent_reaches(seed):
         dropped += n - 1 - len(sight)
         # the bound from the nearest few covers alone, as a round with a length bound builds it
         others = np.delete(np.arange(n), i)
-        among = set(G.sight.from_cover_among(i, others, 6).tolist())
+        among = set(G.sight.from_cover_among(i, others).tolist())
         assert needed[i] <= among <= set(others.tolist()), (i, needed[i] - among)
         among_dropped += n - 1 - len(among)
     assert among_dropped > 0
