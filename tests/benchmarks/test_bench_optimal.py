@@ -6,8 +6,9 @@ Run timed with ``python -m pytest tests/benchmarks/test_bench_optimal.py --bench
 (``--benchmark-disable``) plans each world once and checks the answer. The growth benchmarks time
 three searches side by side on the same worlds: ``main`` (planners/optimal.py as committed on the
 main branch, loaded from git; skipped without it), ``full_graph`` (that method kept in this
-version) and ``lazy_astar`` (the lazy A*). 10,000 covers take minutes: they are timed by
-``python tools/scaling.py`` (reports/scaling/), not here.
+version) and ``lazy_astar`` (the lazy A*); on the squares also ``lazy_unbounded`` (the lazy A* with
+``bound_slack=0``, without the length bound of optimal 2.2). Strips of 10,000 covers take more than a
+minute: they are timed by ``python tools/scaling.py`` (reports/scaling/), not here.
 """
 
 from __future__ import annotations
@@ -78,7 +79,11 @@ def _main_planner():
 
 
 def _planner(search: str):
-    return _main_planner() if search == "main" else OptimalPlanner(search=search)
+    if search == "main":
+        return _main_planner()
+    if search == "lazy_unbounded":
+        return OptimalPlanner(search="lazy_astar", bound_slack=0.0)
+    return OptimalPlanner(search=search)
 
 
 _SLOW = pytest.mark.slow
@@ -86,7 +91,8 @@ GROWTH = [pytest.param(s, n, "strip", marks=[_SLOW] if n >= 100 else [])
           for n in (25, 100, 300, 1000) for s in ("main", "full_graph", "lazy_astar")
           if not (n >= 1000 and s != "lazy_astar")]  # the whole graph at 1,000 covers: tools/scaling.py
 # squares of the same density (tools/scaling.py's optimal_square): the route passes only some covers
-GROWTH += [pytest.param("lazy_astar", n, "square", marks=[_SLOW]) for n in (1000, 3000)]
+GROWTH += [pytest.param(s, n, "square", marks=[_SLOW]) for n in (1000, 3000, 10_000)
+           for s in ("lazy_unbounded", "lazy_astar") if not (n > 3000 and s == "lazy_unbounded")]
 
 
 @pytest.mark.parametrize("search, n, family", GROWTH)
