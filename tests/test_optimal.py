@@ -659,7 +659,8 @@ def test_bounded_rounds_grow_until_the_optimum_fits():
     assert k >= 3
     assert res.trace["bound"] == pytest.approx(straight * (1 + 0.001 * 4 ** (k - 1)))
     assert res.trace["length_to_goal_point"] <= res.trace["bound"]
-    assert L > straight * (1 + 0.001 * 4 ** (k - 2))  # the round before could not hold it
+    # the round before could not hold it: the goal point's distance (the larger) was beyond its bound
+    assert res.trace["length_to_goal_point"] > straight * (1 + 0.001 * 4 ** (k - 2))
     assert res.trace["cover_openings"] >= res.trace["covers_opened"] > 0
 
 
