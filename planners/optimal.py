@@ -885,9 +885,13 @@ class _Sight:
         # likely to block the segments from the same cover or point, tested first
         self.last_near: np.ndarray | None = None
 
-    def candidates(self, center: np.ndarray, reach: float, pad: float, exclude: int = -1) -> np.ndarray:
-        """Covers j with |center - c_j| - pad - rho_j <= reach (sorted indices)."""
-        if self.tree is None or not math.isfinite(reach):
+    def candidates(self, center: np.ndarray, reach: float, pad: float, exclude: int = -1,
+                   among: np.ndarray | None = None) -> np.ndarray:
+        """Covers j with |center - c_j| - pad - rho_j <= reach (sorted indices), of ``among`` (sorted)
+        if given, else of all covers."""
+        if among is not None:
+            idx = among
+        elif self.tree is None or not math.isfinite(reach):
             idx = np.arange(len(self.covers))
         else:
             idx = np.asarray(self.tree.query_ball_point(center, reach + pad + self.rho_max), dtype=int)
@@ -895,10 +899,6 @@ class _Sight:
             d = np.hypot(*(self.covers.centers[idx] - center).T) - pad - self.rho[idx]
             idx = np.sort(idx[d <= reach])
         return idx[idx != exclude]
-
-    def nearest(self, i: int, k: int) -> np.ndarray:
-        """The k covers whose centres are nearest cover i's, nearest first (not i)."""
-        return self._nearest(self.covers.centers[i], k, exclude=i)[0]
 
     def _nearest(self, center, k: int, exclude: int = -1) -> np.ndarray:
         n = len(self.covers)
@@ -928,12 +928,7 @@ class _Sight:
                 # for a given few candidates: no ball is queried then)
                 k = min(n, 2 * k)
                 continue
-            if among is None:
-                pool = self.candidates(center, bound.max, pad, exclude)
-            else:
-                pool = among[np.hypot(*(self.covers.centers[among] - center).T) - pad - self.rho[among] <= bound.max]
-                pool = pool[pool != exclude]
-            cand = self._admitted(bound, center, pad, pool)
+            cand = self._admitted(bound, center, pad, self.candidates(center, bound.max, pad, exclude, among))
             if k >= n or len(cand) <= 2 * k:
                 return cand
             if self.check is not None:
@@ -1214,14 +1209,10 @@ class _CoverGrid:
         if m is None:
             m = self.samples(p0, p1)
         rows_out, cols_out = [], []
-        total = m
-        if j1 is not None or j0:
-            top = m if j1 is None else np.minimum(m, j1)
-            keep = np.nonzero(top > j0)[0]
-            p0, d, total, m_piece = p0[keep], d[keep], m[keep], top[keep] - j0
-        else:
-            keep, m_piece = None, m
-        m = m_piece
+        # the segments with samples in [j0, j1), their sample counts there, and their totals
+        top = m if j1 is None else np.minimum(m, j1)
+        keep = np.nonzero(top > j0)[0]
+        p0, d, total, m = p0[keep], d[keep], m[keep], top[keep] - j0
         ends = np.cumsum(m)
         s = 0
         while s < len(p0):
@@ -1242,8 +1233,7 @@ class _CoverGrid:
             s = e
         if not rows_out:
             return np.zeros(0, dtype=int), np.zeros(0, dtype=int)
-        rows = np.concatenate(rows_out)
-        return (rows if keep is None else keep[rows]), np.concatenate(cols_out)
+        return keep[np.concatenate(rows_out)], np.concatenate(cols_out)
 
 
 class _SegmentTest:
@@ -1388,13 +1378,12 @@ class _LazyGraph:
         if math.isfinite(bound) and n:
             # a cover lies within the ellipse |s - p| + |p - g| - r <= bound only if its bounding circle
             # does: |s - c| + |c - g| - 2 rho - r <= bound
-            c = self.covers.centers
-            lb = (np.hypot(*(c - self.start).T) + np.hypot(*(c - self.goal).T) - 2.0 * self.sight.rho
-                  - self.goal_radius)
-            self.in_bound = lb <= self.keep_below
+            c, rho = self.covers.centers, self.sight.rho
+            ds, dg = np.hypot(*(c - self.start).T), np.hypot(*(c - self.goal).T)
+            self.in_bound = ds + dg - 2.0 * rho - self.goal_radius <= self.keep_below
             # per cover, lower bounds on the straight distance from the start to it and from it to the disk
-            self.to_start = np.maximum(np.hypot(*(c - self.start).T) - self.sight.rho, 0.0)
-            self.to_disk = np.maximum(np.hypot(*(c - self.goal).T) - self.sight.rho - self.goal_radius, 0.0)
+            self.to_start = np.maximum(ds - rho, 0.0)
+            self.to_disk = np.maximum(dg - rho - self.goal_radius, 0.0)
         else:
             self.in_bound = None
         self.boxes = self.covers.bounding_boxes() if n else np.zeros((0, 4))
@@ -1418,8 +1407,7 @@ class _LazyGraph:
         first, k = self.n_nodes, len(pts)
         self.n_nodes += k
         self.pos_chunks.append(pts)
-        d = np.hypot(pts[:, 0] - self.goal[0], pts[:, 1] - self.goal[1]) - self.goal_radius
-        self.h.extend(np.maximum(d, 0.0).tolist())
+        self.h.extend(self._hd(pts).tolist())
         self.cov.extend(cover.tolist())
         self.phi.extend(phi.tolist())
         self.adj.extend([] for _ in range(k))
@@ -1443,6 +1431,7 @@ class _LazyGraph:
                 self.adj[b].append((a, ww, e, True))
 
     def _hd(self, p: np.ndarray) -> np.ndarray:
+        """The straight distance from each point to the goal disk (A*'s heuristic)."""
         return np.maximum(np.hypot(p[:, 0] - self.goal[0], p[:, 1] - self.goal[1]) - self.goal_radius, 0.0)
 
     def within_bound(self, p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
