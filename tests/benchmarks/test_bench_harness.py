@@ -24,6 +24,7 @@ from bench.experiment import Experiment, PlannerEntry
 from bench.harness import Task, execute_task, run_experiment
 from bench.world import parse_world
 from tests.fault_planners import ROOT, registry
+from tools.startup_bench import FLOOR, python_c  # the floor under start-up: one definition
 
 # u_trap with the start and the goal moved above the trap: the test planners' straight line then
 # passes 5.7 from the covers, so judging and clearance do the work of a typical successful run
@@ -166,23 +167,6 @@ def _bench_run(db: str, *extra: str) -> tuple[float, list[dict]]:
     return wall, [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
 
 
-# What any process of this interpreter waits for before it runs a line of navbench, and what the
-# worker template imports before a worker can plan: the floor under `bench run`'s start-up.
-FLOOR = {"python_c_pass": "pass", "import_numpy": "import numpy",
-         "template_imports": "import numpy, bench.harness, bench.metrics"}
-
-
-def _python_c(code: str) -> float:
-    import subprocess
-    import sys
-
-    t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300,
-                          check=False)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    return time.perf_counter() - t0
-
-
 def test_bench_run_start_up_on_one_real_run(benchmark, tmp_path):
     db = str(tmp_path / "startup.sqlite")
     _, (first,) = _bench_run(db)  # stores model4's exact optimum: what a re-run finds cached
@@ -193,17 +177,18 @@ def test_bench_run_start_up_on_one_real_run(benchmark, tmp_path):
         wall, records = _bench_run(db)
         walls.append(wall)
         for k, code in FLOOR.items():  # in the same rounds, under the same load
-            floors[k].append(_python_c(code))
+            floors[k].append(python_c(ROOT, code))
         return records
 
     (rec,) = benchmark.pedantic(go, rounds=1 if benchmark.disabled else 5, iterations=1)
     median = sorted(walls)[len(walls) // 2]
     floor = {k: sorted(v)[len(v) // 2] for k, v in floors.items()}
     benchmark.extra_info.update(wall_s=round(median, 3), planning_ms=round(rec["planning_time"] * 1000, 2),
-                                load_average=os.getloadavg()[0], **{f"{k}_s": round(v, 3) for k, v in floor.items()})
+                                load_average=os.getloadavg()[0], **{k: round(v, 3) for k, v in floor.items()})
     print(f"\nbench run model4 dummy_target: {median:.3f} s wall (median of {len(walls)}), planning "
-          f"{rec['planning_time'] * 1000:.1f} ms; in the same rounds python -c pass {floor['python_c_pass']:.3f} s, "
-          f"import numpy {floor['import_numpy']:.3f} s, the template's imports {floor['template_imports']:.3f} s; "
+          f"{rec['planning_time'] * 1000:.1f} ms; in the same rounds python -c pass {floor['python_c_pass_s']:.3f} s, "
+          f"import numpy {floor['python_import_numpy_s']:.3f} s, the template's imports "
+          f"{floor['template_imports_s']:.3f} s; "
           f"load average {os.getloadavg()[0]:.1f}")
     assert all(len(v) == len(walls) for v in floors.values())
     assert rec["status"] == first["status"] == "success" and rec["path"] == first["path"]
