@@ -579,19 +579,17 @@ def load_runs_by_keys(db_path: str | Path, keys: Iterable[tuple[str, str, int]],
         return []
     worlds = sorted({k[0] for k in wanted})
     configs = sorted({k[1] for k in wanted})
-    where = (f"WHERE runs.world_hash IN ({', '.join('?' * len(worlds))}) "
-             f"AND runs.planner_config_hash IN ({', '.join('?' * len(configs))})")
+    # the latest run per key, chosen in SQL, so that only those are read and decoded: a database
+    # holding the same experiment run many times is read back as fast as one holding it once
+    inner = (f"SELECT MAX(id) FROM runs WHERE world_hash IN ({', '.join('?' * len(worlds))}) "
+             f"AND planner_config_hash IN ({', '.join('?' * len(configs))})")
     args = [*worlds, *configs]
     if conditions is not None:
-        where += " AND runs.conditions = ?"
+        inner += " AND conditions = ?"
         args.append(conditions)
+    where = f"WHERE runs.id IN ({inner} GROUP BY world_hash, planner_config_hash, seed)"
     rows = _reading(db_path, lambda con: _records(con, where, args))
-    latest: dict[tuple, dict] = {}
-    for r in rows:  # ordered by id: the last stored wins
-        k = (r["world_hash"], r["planner_config_hash"], r["seed"])
-        if k in wanted:
-            latest[k] = r
-    return sorted(latest.values(), key=lambda r: r["id"])
+    return [r for r in rows if (r["world_hash"], r["planner_config_hash"], r["seed"]) in wanted]
 
 
 def load_worlds(db_path: str | Path) -> dict[str, dict]:

@@ -62,6 +62,22 @@ def test_one_row_per_experiment_world_config_seed(tmp_path):
     assert [r["seed"] for r in load_runs_by_keys(db, [("wh", "ch", 1), ("wh", "ch", 2)])] == [2, 1]
 
 
+def test_reading_back_by_keys_takes_the_latest_run_per_key_under_the_conditions(tmp_path):
+    # the same experiment stored many times (a user re-running it): one row per key comes back,
+    # the latest under the given run conditions, and keys not asked for stay out
+    db = tmp_path / "r.sqlite"
+    with Store(db) as s:
+        for i, cond in enumerate(["c1", "c1", "c2", "c1", "c2"]):
+            s.add_run(record(experiment=f"e{i}", conditions=cond, path_length=float(i)))
+        s.add_run(record(seed=3, experiment="e9", conditions="c1"))
+    got = load_runs_by_keys(db, [("wh", "ch", 1)], conditions="c1")
+    assert [(r["experiment"], r["path_length"]) for r in got] == [("e3", 3.0)]
+    assert [r["experiment"] for r in load_runs_by_keys(db, [("wh", "ch", 1)], conditions="c2")] == ["e4"]
+    assert [r["experiment"] for r in load_runs_by_keys(db, [("wh", "ch", 1)])] == ["e4"]
+    assert [r["experiment"] for r in load_runs_by_keys(db, [("wh", "ch", 1), ("wh", "ch", 3)], "c1")] == ["e3", "e9"]
+    assert load_runs_by_keys(db, [("wh", "ch", 1)], conditions="c3") == []
+
+
 def test_empty_and_nan_paths(tmp_path):
     assert decode_path(*encode_path(np.zeros((0, 2)))) == []
     assert decode_path(*encode_path([[0.0, 1.0], [np.nan, 2.0]])) == [[0.0, 1.0], [None, 2.0]]
