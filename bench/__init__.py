@@ -2,16 +2,18 @@
 
 __version__ = "0.1.0"
 
-# The worker template of bench.harness's local executor lives here, in a module that imports
-# nothing heavy, so that `bench run` can start it before the client imports numpy: the
-# template's imports and the client's then run side by side on two cores.
+# How bench.harness's local executor starts workers lives here, in a module that imports nothing
+# heavy: forked from the client itself where that is safe (fork_unsafe_reason), else from a worker
+# template that `bench run` can start before the client imports numpy, so that the template's
+# imports and the client's run side by side on two cores.
 
 # What every worker imports, loaded once in the template process that workers are forked from
 # (multiprocessing's forkserver) instead of once per worker. Only navbench's core and numpy: a
 # planner's module (a plugin's may crash or hang on import) is imported by each worker, where a
 # failure is that worker's; scipy is imported where it is used, so a planner that does not need
-# it does not wait for it.
-TEMPLATE_PRELOAD = ("numpy", "bench.harness", "bench.metrics")
+# it does not wait for it. numpy.ma: numpy imports it on the first np.unique (some 10 ms here),
+# which would otherwise be charged to the planning time of a worker's first run.
+TEMPLATE_PRELOAD = ("numpy", "numpy.ma", "bench.harness", "bench.metrics")
 _template_started_with: list = []  # the (environment, stdout, stderr) the running template inherited
 _old_templates: list[int] = []  # replaced templates not yet reaped
 
@@ -32,13 +34,40 @@ def _inherited_state() -> tuple:
     return (dict(os.environ), *fds)
 
 
+# Modules whose process-wide state a worker must not inherit: OMPL's generator can be seeded only
+# before its first use, so a worker forked after the client used it could not be seeded.
+FORK_UNSAFE_MODULES = ("ompl",)
+
+
+def fork_unsafe_reason(modules=()) -> str | None:
+    """Why workers must not be forked from this process itself, or None when they may be: on
+    Linux, with no second thread (a fork copies a lock another thread may hold) and none of
+    :data:`FORK_UNSAFE_MODULES` or ``modules`` (the planners' own modules: a plugin may have started
+    native threads or opened what a copy must not share) imported. Such a process has imported
+    what a worker needs (numpy, navbench's core), so a worker forked from it starts at once, without
+    the template's second interpreter and its imports; the template is the fallback."""
+    import multiprocessing as mp
+    import sys
+    import threading
+
+    if not sys.platform.startswith("linux") or "fork" not in mp.get_all_start_methods():
+        return f"fork is not safe on {sys.platform}"
+    if threading.active_count() > 1:
+        return f"{threading.active_count()} threads are running"
+    for name in (*FORK_UNSAFE_MODULES, *modules):
+        if name in sys.modules:
+            return f"{name} is imported"
+    return None
+
+
 def template_context(start_method: str | None = None, busy: bool = False):
     """The multiprocessing context workers start from: ``forkserver`` with
     :data:`TEMPLATE_PRELOAD` where the platform has it, started now (it imports while the
     caller goes on), else ``spawn``. A running template whose environment or output files
     differ from this process's current ones is replaced, unless ``busy`` (an executor still has
-    live workers forked from it). Never ``fork``: a worker must not inherit the client's OMPL
-    generator or threads."""
+    live workers forked from it). The template, not the caller, is what workers are forked
+    from: a caller that may hold threads or OMPL's generator (:func:`fork_unsafe_reason`) must
+    not be copied into a worker."""
     import multiprocessing as mp
     import os
 

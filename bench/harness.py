@@ -23,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import multiprocessing
 import os
 import platform
 import resource
@@ -307,17 +308,18 @@ def _exit_with_parent(period: float = 1.0) -> None:
 
 
 def _release_template() -> None:
-    """In a worker forked from the template: let go of the template's keep-alive pipe. The
-    template (multiprocessing's forkserver) lives while any holder of that pipe does; a worker
-    holding it would keep the template, and so itself (its parent does not change), alive after
-    a kill -9 of the client."""
+    """In a worker: let go of the template's keep-alive pipe (a worker forked from the template
+    holds it, and so does one forked from a client that has started a template). The template
+    (multiprocessing's forkserver) lives while any holder of that pipe does; a worker holding it
+    would keep the template, and so a worker of it (its parent does not change), alive after a
+    kill -9 of the client. The client's own copy stays open."""
     try:
         from multiprocessing import forkserver
 
         fs = forkserver._forkserver
-        if fs._forkserver_pid is None and fs._forkserver_alive_fd is not None:
+        if fs._forkserver_alive_fd is not None:
             os.close(fs._forkserver_alive_fd)
-            fs._forkserver_alive_fd = None
+        fs._forkserver_alive_fd = fs._forkserver_pid = fs._forkserver_address = None
     except (ImportError, AttributeError, OSError):
         pass
 
@@ -327,6 +329,9 @@ def _worker_main(conn, registry: Registry, preload: list[str]) -> None:
     _release_template()
     # Ctrl-C is the client's to handle: it stops the pool and keeps what finished.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # a worker forked from the client must not run the client's handler (`bench run` turns SIGTERM
+    # into a KeyboardInterrupt): SIGTERM ends a worker, as it ends one forked from the template
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     # its own process group, so a timeout kills the planner's own children too (the OMPL plugin's)
     try:
         os.setpgid(0, 0)
@@ -509,27 +514,63 @@ def _template_context(start_method: str | None):
     return bench.template_context(start_method, busy=any(ex.workers for ex in list(_executors)))
 
 
+START_METHODS = ("auto", "fork", "template", "forkserver", "spawn")
+
+
 class LocalExecutor:
     """``jobs`` persistent worker processes on this machine, each run under a hard time limit.
 
-    Workers are forked from a template process that has already imported navbench's core
-    (:func:`_template_context`), so a worker, and a worker respawned after a crash or a
-    kill, starts in milliseconds instead of re-importing everything."""
+    Workers start from a process that has already imported navbench's core, so a worker, and a
+    worker respawned after a crash or a kill, starts in milliseconds instead of re-importing
+    everything. ``start_method``:
+
+    * ``"auto"`` (None, the default): forked from this process itself when that is safe
+      (:func:`bench.fork_unsafe_reason`: Linux, one thread, neither OMPL nor any registered
+      planner's module imported here; checked again before each worker starts), else
+      ``"template"``. `bench run` and `bench plan` are such processes: no second interpreter
+      then imports everything again beside the client;
+    * ``"fork"``: forked from this process, unchecked (the caller vouches for it);
+    * ``"template"``: forked from the worker template (:func:`_template_context`, multiprocessing's
+      forkserver with :data:`TEMPLATE_PRELOAD`), or spawned where the platform has no forkserver;
+    * ``"forkserver"`` or ``"spawn"``: that multiprocessing context.
+
+    ``start_method`` (the attribute) says which one the workers use now."""
 
     name = "local"
 
     def __init__(self, jobs: int | None = None, registry: Registry | None = None,
                  preload: Iterable[str] = (), start_method: str | None = None):
+        if start_method is not None and start_method not in START_METHODS:
+            raise ValueError(f"start_method {start_method!r}: expected one of {', '.join(START_METHODS)}")
         self.jobs = min(max(1, jobs or os.cpu_count() or 1), max_jobs())
         self.registry = registry or default_registry()
         self.preload = list(dict.fromkeys(preload))
-        # the template starts importing now, while the client plans and opens the store
-        self.ctx = _template_context(start_method)
+        self._auto = start_method in (None, "auto")
+        # a template starts importing now, while the client plans and opens the store
+        self._choose("template" if self._auto and self._fork_unsafe() else "fork" if self._auto else start_method)
         self.workers: list[_Worker] = []
         self._slots = 0
         _executors.add(self)
 
+    def _fork_unsafe(self) -> str | None:
+        return bench.fork_unsafe_reason(self.registry.modules())
+
+    def _choose(self, method: str) -> None:
+        if method == "fork":
+            import importlib
+
+            # what a template would hold, imported here once instead of in each worker
+            for name in TEMPLATE_PRELOAD:
+                importlib.import_module(name)
+            self.ctx = multiprocessing.get_context("fork")
+        else:
+            self.ctx = _template_context(None if method == "template" else method)
+        self.start_method = method if method != "template" or self.ctx.get_start_method() == "forkserver" \
+            else self.ctx.get_start_method()
+
     def _spawn(self) -> _Worker:
+        if self._auto and self.start_method == "fork" and self._fork_unsafe():
+            self._choose("template")  # a thread started, or a planner was imported, since
         self._slots += 1
         w = _Worker(self.ctx, self._slots, self.registry, self.preload)
         self.workers.append(w)

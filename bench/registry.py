@@ -369,6 +369,11 @@ class Registry:
     def names(self) -> list[str]:
         return list(self._specs)
 
+    def modules(self) -> list[str]:
+        """The modules the registered planners and families live in (named, not imported)."""
+        eps = [spec.entry_point for spec in self._specs.values()] + list(self._families.values())
+        return sorted({ep.partition(":")[0] for ep in eps})
+
     def __contains__(self, name: str) -> bool:
         try:
             self.spec(name)

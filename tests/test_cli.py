@@ -466,15 +466,18 @@ def test_run_report_dash_is_refused_because_stdout_carries_the_table(tmp_path, c
     assert not (tmp_path / "r.sqlite").exists() and not (ROOT / "-").exists()
 
 
-@pytest.mark.parametrize(("extra", "early"), [([], True), (["--executor", "dask"], False)])
-def test_bench_run_starts_the_worker_template_before_it_loads_anything(monkeypatch, tmp_path, extra, early):
-    # the template's imports then overlap the client's own (numpy, the worlds) instead of following them
+@pytest.mark.parametrize(("extra", "unsafe", "early"), [([], "2 threads are running", True), ([], None, False),
+                                                     (["--executor", "dask"], "2 threads are running", False)])
+def test_bench_run_starts_the_worker_template_before_it_loads_anything(monkeypatch, tmp_path, extra, unsafe, early):
+    # where workers cannot fork from the client itself, the template's imports then overlap the
+    # client's own (numpy, the worlds) instead of following them; where they can, no template starts
     import bench
     import bench.commands.run as run_cmd
     from bench.cli import CLIError
 
     events = []
     monkeypatch.setattr(bench, "template_context", lambda *a, **k: events.append("template"))
+    monkeypatch.setattr(bench, "fork_unsafe_reason", lambda *a, **k: unsafe)
 
     def build_experiment(args):
         events.append("build")
@@ -486,13 +489,15 @@ def test_bench_run_starts_the_worker_template_before_it_loads_anything(monkeypat
     assert events == (["template", "build"] if early else ["build"])
 
 
-def test_bench_plan_starts_the_worker_template_before_it_loads_the_world(monkeypatch, tmp_path):
+@pytest.mark.parametrize(("unsafe", "early"), [("ompl is imported", True), (None, False)])
+def test_bench_plan_starts_the_worker_template_before_it_loads_the_world(monkeypatch, tmp_path, unsafe, early):
     import bench
     import bench.harness
     from bench.cli import CLIError
 
     events = []
     monkeypatch.setattr(bench, "template_context", lambda *a, **k: events.append("template"))
+    monkeypatch.setattr(bench, "fork_unsafe_reason", lambda *a, **k: unsafe)
 
     def plan_isolated(*args, **kwargs):
         events.append("plan")
@@ -501,4 +506,4 @@ def test_bench_plan_starts_the_worker_template_before_it_loads_the_world(monkeyp
     monkeypatch.setattr(bench.harness, "plan_isolated", plan_isolated)
     world = write_world(tmp_path, "w.json", minimal_doc())
     assert main(["plan", str(world), "--planner", "dummy_target"]) == 2
-    assert events == ["template", "plan"]
+    assert events == (["template", "plan"] if early else ["plan"])

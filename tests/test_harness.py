@@ -515,8 +515,9 @@ class EnvironmentPlanner:
         from bench.planner import PlanResult
         from tests.fault_planners import straight
 
-        return PlanResult(straight(world), "success", 0.0, trace={"mark": os.environ.get("NAVBENCH_TEST_MARK"),
-                                                                  "pid": os.getpid(), "parent": os.getppid()})
+        return PlanResult(straight(world), "success", 0.0, trace={
+            "mark": os.environ.get("NAVBENCH_TEST_MARK"), "pid": os.getpid(), "parent": os.getppid(),
+            "sigterm_default": signal.getsignal(signal.SIGTERM) == signal.SIG_DFL})
 
 
 def _marks(n: int = 1) -> list[dict]:
@@ -525,7 +526,7 @@ def _marks(n: int = 1) -> list[dict]:
     reg = Registry(builtin=False, entry_points=False)
     reg.register("env", "tests.test_harness:EnvironmentPlanner", origin="tests")
     w = load_world(EMPTY)
-    ex = LocalExecutor(jobs=1, registry=reg)
+    ex = LocalExecutor(jobs=1, registry=reg, start_method="template")
     try:
         tasks = [Task(i, w.content_hash, EMPTY, "env", {}, 1, 1.0, 20.0, world_to_dict(w)) for i in range(n)]
         return [o.result["trace"] for o in ex.run(tasks)]
@@ -545,22 +546,100 @@ def test_workers_are_forked_from_one_template_and_see_the_current_environment(mo
     assert c["mark"] == "second" and c["parent"] != a["parent"]
 
 
-def test_a_worker_respawned_after_a_crash_is_forked_from_the_same_template():
+@pytest.mark.parametrize("method", ["template", "fork"])
+def test_a_worker_respawned_after_a_crash_is_forked_from_the_same_template(method):
     w = load_world(EMPTY)
     doc = world_to_dict(w)
-    reg = registry("abort")
+    reg = registry("abort", "hang")
     reg.register("env", "tests.test_harness:EnvironmentPlanner", origin="tests")
-    tasks = [Task(i, w.content_hash, EMPTY, name, {}, 1, 1.0, 20.0, doc)
-             for i, name in enumerate(["env", "abort", "env"])]
-    ex = LocalExecutor(jobs=1, registry=reg)
+    tasks = [Task(i, w.content_hash, EMPTY, name, {}, 1, 0.2, 1.0 if name == "hang" else 20.0, doc)
+             for i, name in enumerate(["env", "abort", "env", "hang", "env"])]
+    ex = LocalExecutor(jobs=1, registry=reg, start_method=method)
+    assert ex.start_method == method
     try:
         outs = sorted(ex.run(tasks), key=lambda o: o.task.index)
     finally:
         ex.close()
-    assert [o.result["status"] for o in outs] == ["success", "error", "success"]
-    assert "SIGABRT" in outs[1].result["message"]  # the template relays the real cause of death
-    first, last = outs[0].result["trace"], outs[2].result["trace"]
-    assert first["pid"] != last["pid"] and first["parent"] == last["parent"] != os.getpid()
+    assert [o.result["status"] for o in outs] == ["success", "error", "success", "timeout", "success"]
+    assert "SIGABRT" in outs[1].result["message"]  # the parent relays the real cause of death
+    first, mid, last = (outs[i].result["trace"] for i in (0, 2, 4))
+    assert len({first["pid"], mid["pid"], last["pid"]}) == 3 and first["parent"] == mid["parent"] == last["parent"]
+    # a template's workers are its children; workers forked from the client are the client's
+    assert (first["parent"] == os.getpid()) == (method == "fork")
+    assert first["sigterm_default"] and last["sigterm_default"]
+
+
+FORK_PROBE = """
+import json, os, signal, sys, threading, types
+from bench.harness import LocalExecutor, Task
+from bench.registry import Registry
+from bench.world import load_world, world_to_dict
+
+reg = Registry(builtin=False, entry_points=False)
+reg.register("env", "tests.test_harness:EnvironmentPlanner", origin="tests")
+w = load_world(sys.argv[1])
+signal.signal(signal.SIGTERM, lambda *a: None)  # as `bench run` does: a worker must not keep it
+out = {}
+
+def probe(case):
+    ex = LocalExecutor(jobs=1, registry=reg)
+    try:
+        (o,) = ex.run([Task(0, w.content_hash, sys.argv[1], "env", {}, 1, 1.0, 20.0, world_to_dict(w))])
+        t = o.result["trace"]
+        out[case] = [ex.start_method, t["parent"] == os.getpid(), t["sigterm_default"]]
+    finally:
+        ex.close()
+
+probe("clean")
+sys.modules["ompl"] = types.ModuleType("ompl")
+probe("ompl")
+del sys.modules["ompl"]
+stop = threading.Event()
+th = threading.Thread(target=stop.wait)
+th.start()
+probe("thread")
+stop.set()
+th.join()
+probe("clean again")
+import tests.test_harness  # the planner's own module, imported in the client
+probe("planner module")
+print(json.dumps(out))
+"""
+
+
+def test_workers_fork_from_the_client_only_when_it_holds_nothing_a_worker_must_not_copy():
+    proc = subprocess.run([sys.executable, "-c", FORK_PROBE, EMPTY], cwd=ROOT, capture_output=True, text=True, check=False,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert out == {"clean": ["fork", True, True], "ompl": ["template", False, True],
+                   "thread": ["template", False, True], "clean again": ["fork", True, True],
+                   "planner module": ["template", False, True]}
+
+
+def test_fork_unsafe_reason_names_what_makes_a_fork_unsafe(monkeypatch):
+    import threading
+    import types
+
+    import bench
+
+    monkeypatch.setattr(threading, "active_count", lambda: 1)
+    monkeypatch.delitem(sys.modules, "ompl", raising=False)
+    assert bench.fork_unsafe_reason() is None
+    assert bench.fork_unsafe_reason([__name__]) == f"{__name__} is imported"
+    assert bench.fork_unsafe_reason(["not.a.module.anyone.imported"]) is None
+    monkeypatch.setitem(sys.modules, "ompl", types.ModuleType("ompl"))
+    assert bench.fork_unsafe_reason() == "ompl is imported"
+    monkeypatch.delitem(sys.modules, "ompl")
+    monkeypatch.setattr(threading, "active_count", lambda: 3)
+    assert bench.fork_unsafe_reason() == "3 threads are running"
+    monkeypatch.setattr(sys, "platform", "darwin")
+    assert bench.fork_unsafe_reason() == "fork is not safe on darwin"
+
+
+def test_an_unknown_start_method_is_refused():
+    with pytest.raises(ValueError, match="start_method 'vfork'"):
+        LocalExecutor(jobs=1, registry=registry("straight"), start_method="vfork")
 
 
 def test_a_new_template_never_ends_another_executors_live_workers(monkeypatch):
@@ -571,11 +650,11 @@ def test_a_new_template_never_ends_another_executors_live_workers(monkeypatch):
     w = load_world(EMPTY)
     tasks = [Task(i, w.content_hash, EMPTY, "env", {}, 1, 1.0, 20.0, world_to_dict(w)) for i in range(3)]
     monkeypatch.setenv("NAVBENCH_TEST_MARK", "one")
-    first = LocalExecutor(jobs=1, registry=reg)
+    first = LocalExecutor(jobs=1, registry=reg, start_method="template")
     try:
         (a,) = [o.result for o in first.run(tasks[:1])]
         monkeypatch.setenv("NAVBENCH_TEST_MARK", "two")
-        second = LocalExecutor(jobs=1, registry=reg)  # first still has a live worker on the template
+        second = LocalExecutor(jobs=1, registry=reg, start_method="template")  # first still has a live worker on the template
         try:
             (c,) = [o.result for o in second.run(tasks[2:])]
             time.sleep(1.5)  # longer than a worker's parent-watch period

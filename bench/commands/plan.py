@@ -45,8 +45,10 @@ def limits(args) -> tuple[float, float | None, int | None]:
 def run(args) -> int:
     import bench
 
-    # the worker template imports beside this process's own imports and the world's loading
-    bench.template_context()
+    # the worker forks from this process when that is safe (bench.harness.LocalExecutor); else the
+    # worker template imports beside this process's own imports and the world's loading
+    if bench.fork_unsafe_reason():
+        bench.template_context()
     from bench.commands._common import old_format, parse_set, text_output
     from bench.harness import plan_isolated
     from bench.record import jsonable

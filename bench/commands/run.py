@@ -67,9 +67,11 @@ def run(args) -> int:
     if args.executor == "local" and not getattr(args, "scheduler", None):
         import bench
 
+        # workers fork from this process when it is safe (see bench.harness.LocalExecutor); else
         # the worker template starts importing now, beside this process's own imports (numpy
         # first) and the worlds' loading, instead of after them
-        bench.template_context()
+        if bench.fork_unsafe_reason():
+            bench.template_context()
     registry, exp = build_experiment(args)
     db = database(args)
 
