@@ -14,6 +14,9 @@ Measures, as whole processes (``python -m bench run``, wall seconds, medians ove
   times - the 1 run's)) / 599``, i.e. without the one-off start-up;
 - ``jobs``: the same experiment with ``--jobs 2`` against ``--jobs 1`` (speed-up of the whole
   process);
+- ``table``: ``overhead`` and ``jobs`` again with bench run's default output (the table at the
+  end, no JSON Lines: the planning times are read from the database), which spares the client
+  formatting each run's JSON line (some 40 KB: the 475-point path and the trace);
 - ``dask``: the Dask executor's ``close()`` after a run (seconds).
 
 Usage::
@@ -47,7 +50,7 @@ HERE = Path(__file__).resolve().parent.parent
 WORLD = "worlds/model4.json"
 PLANNER = "dummy_target"
 RUNS = 600
-MEASURES = ("startup", "overhead", "jobs", "dask")
+MEASURES = ("startup", "overhead", "jobs", "table", "dask")
 
 DASK_CLOSE = """
 import time
@@ -79,16 +82,27 @@ def _env(checkout: Path) -> dict[str, str]:
     return env
 
 
-def bench_run(checkout: Path, db: str, *extra: str) -> tuple[float, list[dict]]:
-    """(wall seconds of the whole process, its run records)."""
+def bench_run(checkout: Path, db: str, *extra: str, jsonl: bool = True) -> tuple[float, list[dict]]:
+    """(wall seconds of the whole process, its run records: from its JSON Lines output, or with
+    ``jsonl=False`` (the default table output) the planning times read from the database)."""
     cmd = [sys.executable, "-m", "bench", "run", WORLD, "--planners", PLANNER, "--db", db,
-           "--output", "json", *extra]
+           *(["--output", "json"] if jsonl else []), *extra]
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, cwd=checkout, env=_env(checkout), capture_output=True, text=True, check=False)
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         raise SystemExit(f"{checkout}: {' '.join(cmd[2:])} failed ({proc.returncode}): {proc.stderr.strip()[-500:]}")
-    return wall, [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+    if jsonl:
+        return wall, [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+    import sqlite3
+
+    con = sqlite3.connect(db)
+    try:
+        rows = con.execute("SELECT planning_time FROM runs WHERE experiment = "
+                           "(SELECT experiment FROM runs ORDER BY id DESC LIMIT 1)").fetchall()
+    finally:
+        con.close()
+    return wall, [{"planning_time": t} for (t,) in rows]
 
 
 FLOOR = {"python_c_pass_s": "pass", "python_import_numpy_s": "import numpy",
@@ -119,19 +133,21 @@ def measure(checkout: Path, what: str, tmp: Path) -> dict[str, float]:
         w_fresh, _ = bench_run(checkout, str(tmp / f"{tag}-fresh.sqlite"))
         return {"startup_cached_optimum_s": w_warm, "startup_fresh_db_s": w_fresh,
                 **{k: python_c(checkout, code) for k, code in FLOOR.items()}}
-    if what in ("overhead", "jobs"):
+    if what in ("overhead", "jobs", "table"):
+        jsonl = what != "table"
+        sfx = "" if jsonl else "_table"
         db = str(tmp / f"{tag}.sqlite")
         bench_run(checkout, db)  # the optimum, cached for the timed runs
-        w1, r1 = bench_run(checkout, db, "--jobs", "1", "--seed", "1")
-        wn, rn = bench_run(checkout, db, "--jobs", "1", *seeds(RUNS))
+        w1, r1 = bench_run(checkout, db, "--jobs", "1", "--seed", "1", jsonl=jsonl)
+        wn, rn = bench_run(checkout, db, "--jobs", "1", *seeds(RUNS), jsonl=jsonl)
         assert len(rn) == RUNS, len(rn)
         planning_n = sum(r["planning_time"] for r in rn)
-        out = {"wall_600_jobs1_s": wn, "planning_600_s": planning_n,
-               "overhead_ms_per_run": 1000 * (wn - w1 - (planning_n - r1[0]["planning_time"])) / (RUNS - 1)}
-        if what == "jobs":
-            w2, r2 = bench_run(checkout, db, "--jobs", "2", *seeds(RUNS))
+        out = {f"wall_600_jobs1{sfx}_s": wn, f"planning_600{sfx}_s": planning_n,
+               f"overhead{sfx}_ms_per_run": 1000 * (wn - w1 - (planning_n - r1[0]["planning_time"])) / (RUNS - 1)}
+        if what != "overhead":
+            w2, r2 = bench_run(checkout, db, "--jobs", "2", *seeds(RUNS), jsonl=jsonl)
             assert len(r2) == RUNS
-            out.update(wall_600_jobs2_s=w2, jobs2_speed_up=wn / w2)
+            out.update({f"wall_600_jobs2{sfx}_s": w2, f"jobs2{sfx}_speed_up": wn / w2})
         return out
     if what == "dask":
         code = DASK_CLOSE.format(world=WORLD, planner=PLANNER)
