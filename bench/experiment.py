@@ -24,7 +24,6 @@ Every problem is one line naming the file and the key, e.g.
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -221,6 +220,8 @@ def load_experiment(path: str | Path) -> Experiment:
         text = read_text(path, what="experiment file")
     except WorldError as e:
         raise ExperimentError(str(e)) from None
+    import tomllib  # here, not at the top: a `bench run WORLD.json` reads no TOML (7 ms of its start-up)
+
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
