@@ -134,5 +134,18 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def command_line() -> int:
+    """The `bench` program (the console script and `python -m bench`): :func:`main`, then an exit
+    without the interpreter's last garbage collections over everything the command imported and
+    built (``gc.freeze()``: some 40 ms of a short command on this machine). atexit handlers, the
+    flushing and closing of files and the other finalizers still run; only cyclic garbage left at
+    exit is not collected, which Python does not promise to finalize anyway."""
+    import gc
+
+    code = main()
+    gc.freeze()
+    return code
+
+
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(command_line())

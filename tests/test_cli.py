@@ -507,3 +507,29 @@ def test_bench_plan_starts_the_worker_template_before_it_loads_the_world(monkeyp
     world = write_world(tmp_path, "w.json", minimal_doc())
     assert main(["plan", str(world), "--planner", "dummy_target"]) == 2
     assert events == (["template", "plan"] if early else ["plan"])
+
+
+def test_the_bench_program_exits_with_mains_code_and_loses_no_output(tmp_path):
+    # `python -m bench` (and the console script, bench.cli:command_line) end without the last
+    # garbage collections: what the command wrote must still all be there, and the exit code is main's
+    db, out = tmp_path / "r.sqlite", tmp_path / "runs.jsonl"
+    world = ROOT / "worlds/classic/empty.json"
+    proc = subprocess.run([sys.executable, "-m", "bench", "run", str(world), "--planners", "optimal",
+                           "--seed", "1", "2", "--db", str(db), "--format", "jsonl", "--output", str(out)],
+                          cwd=ROOT, capture_output=True, text=True, check=False, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    lines = out.read_text().splitlines()
+    assert [json.loads(line)["seed"] for line in lines] == [1, 2]
+    assert {json.loads(line)["status"] for line in lines} == {"success"}
+    assert "2 runs (2 new, 0 already stored), 0 failed" in proc.stderr
+    bad = subprocess.run([sys.executable, "-m", "bench", "run", str(tmp_path / "missing.json"), "--db", str(db)],
+                         cwd=ROOT, capture_output=True, text=True, check=False, timeout=120)
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "missing.json" in bad.stderr
+
+
+def test_the_console_script_is_command_line():
+    import tomllib
+
+    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts == {"bench": "bench.cli:command_line"}
+    assert (ROOT / "bench/__main__.py").read_text().count("command_line()") == 1
