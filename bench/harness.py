@@ -576,6 +576,13 @@ class LocalExecutor:
         self.workers.append(w)
         return w
 
+    def prestart(self) -> None:
+        """Fork one worker now, without waiting for it, when workers fork from this process: it
+        imports its planners while the caller loads the worlds and opens the store (a template's
+        worker would make the caller wait for the template's own imports, so not then)."""
+        if self.start_method == "fork" and not self.workers:
+            self._spawn()
+
     def start(self, n_tasks: int) -> None:
         """Spawn up to ``jobs`` workers and wait until each has imported what it needs."""
         while len(self.workers) < min(self.jobs, n_tasks):
@@ -936,11 +943,13 @@ def run_experiment(exp: Experiment, db: str = "results/navbench.sqlite", *, regi
     from bench.store import Store, load_runs_by_keys
 
     registry = registry or default_registry()
-    # the executor first: a local one starts its worker template now, which imports while the
-    # worlds load and the planners' parameters resolve here
+    # the executor first: a local one forks its first worker now (or starts its worker template),
+    # which imports while the worlds load and the planners' parameters resolve here
     ex = make_executor(executor, jobs, registry, list(dict.fromkeys(e.name for e in exp.planners))) \
         if isinstance(executor, str) else executor
     try:
+        if hasattr(ex, "prestart"):
+            ex.prestart()
         worlds, configs = plan_tasks(exp, registry)
         host = socket.gethostname()
         store = Store(db)

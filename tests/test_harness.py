@@ -637,6 +637,25 @@ def test_fork_unsafe_reason_names_what_makes_a_fork_unsafe(monkeypatch):
     assert bench.fork_unsafe_reason() == "fork is not safe on darwin"
 
 
+@pytest.mark.parametrize(("method", "early"), [("fork", 1), ("template", 0)])
+def test_prestart_forks_one_worker_early_only_from_the_client(method, early):
+    # run_experiment calls prestart() before it loads the worlds: a worker forked from the client
+    # imports its planners meanwhile; a template's would make the client wait for the template
+    w = load_world(EMPTY)
+    ex = LocalExecutor(jobs=2, registry=registry("straight"), start_method=method)
+    try:
+        ex.prestart()
+        assert len(ex.workers) == early
+        ex.prestart()  # once
+        assert len(ex.workers) == early
+        tasks = [Task(i, w.content_hash, EMPTY, "straight", {}, i, 1.0, 20.0, world_to_dict(w)) for i in range(3)]
+        outs = list(ex.run(tasks))
+    finally:
+        ex.close()
+    assert sorted(o.task.index for o in outs) == [0, 1, 2] and {o.result["status"] for o in outs} == {"success"}
+    assert not ex.workers
+
+
 def test_an_unknown_start_method_is_refused():
     with pytest.raises(ValueError, match="start_method 'vfork'"):
         LocalExecutor(jobs=1, registry=registry("straight"), start_method="vfork")
