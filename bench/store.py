@@ -111,10 +111,13 @@ CREATE TABLE IF NOT EXISTS progress (
 """
 
 
-# zlib level of the path and trace blobs. Any level reads back the same (zlib.decompress); 1
-# instead of 6 costs 1.5-6 % more bytes and a third to a half of the time (a 475-point path of
-# 11 kB: 0.21 -> 0.16 ms; its 8 kB trace: 0.17 -> 0.07 ms), which the client pays for every run.
+# zlib levels of the trace and the path blobs. Any level reads back the same (zlib.decompress); 1
+# instead of 6 costs 1.5-6 % more bytes and a third to a half of the time (an 8 kB trace: 0.17 ->
+# 0.07 ms), which the client pays for every run. A path's float64 coordinates barely compress (138
+# stored paths: 12 % smaller at level 1, for 0.20-0.34 ms per 475-point path of 11 kB), so paths
+# are stored at level 0, zlib's uncompressed blocks: 7 us, the same format for every reader.
 BLOB_LEVEL = 1
+PATH_LEVEL = 0
 
 
 def encode_path(path: Any) -> tuple[int, int, bytes]:
@@ -122,7 +125,7 @@ def encode_path(path: Any) -> tuple[int, int, bytes]:
     p = np.asarray(path, dtype="<f8")
     if p.size == 0:
         return 2, 0, zlib.compress(b"")
-    return int(p.shape[1]), int(p.shape[0]), zlib.compress(np.ascontiguousarray(p).tobytes(), BLOB_LEVEL)
+    return int(p.shape[1]), int(p.shape[0]), zlib.compress(np.ascontiguousarray(p).tobytes(), PATH_LEVEL)
 
 
 _SCALARS = frozenset({str, int, float, bool, type(None)})

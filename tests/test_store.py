@@ -78,6 +78,17 @@ def test_reading_back_by_keys_takes_the_latest_run_per_key_under_the_conditions(
     assert load_runs_by_keys(db, [("wh", "ch", 1)], conditions="c3") == []
 
 
+def test_paths_are_stored_uncompressed_and_older_compressed_ones_still_read():
+    import zlib
+
+    p = np.cumsum(np.random.default_rng(3).random((475, 3)), axis=0)
+    dims, n, blob = encode_path(p)
+    assert (dims, n) == (3, 475) and len(blob) >= p.nbytes  # zlib's stored blocks: float64 barely compresses
+    assert decode_path(dims, n, blob) == p.tolist()
+    for level in (1, 6, 9):  # what databases written before hold
+        assert decode_path(dims, n, zlib.compress(p.tobytes(), level)) == p.tolist()
+
+
 def test_empty_and_nan_paths(tmp_path):
     assert decode_path(*encode_path(np.zeros((0, 2)))) == []
     assert decode_path(*encode_path([[0.0, 1.0], [np.nan, 2.0]])) == [[0.0, 1.0], [None, 2.0]]
