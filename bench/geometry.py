@@ -295,17 +295,18 @@ def _closest_local(x: np.ndarray, y: np.ndarray, a: np.ndarray, b: np.ndarray):
     (Eberly's t plus B^2) rather than t keeps full precision there. Arrays broadcast together.
     """
     x, y, a, b = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, a, b)))
-    sx = np.where(x < 0, -1.0, 1.0)
-    sy = np.where(y < 0, -1.0, 1.0)
     shape = x.shape
     x, y, a, b = (v.reshape(-1) for v in (x, y, a, b))  # flat: the iteration indexes points
     px, py = np.abs(x), np.abs(y)
-    # Work with the major axis along x; swap where it is not.
+    # Work with the major axis along x; swap where it is not. (Each np.where below that has
+    # no point to choose for is skipped: it would only copy.)
     swap = b > a
-    A = np.where(swap, b, a)
-    B = np.where(swap, a, b)
-    X = np.where(swap, py, px)
-    Y = np.where(swap, px, py)
+    swapped = bool(swap.any())
+    if swapped:
+        A, B = np.where(swap, b, a), np.where(swap, a, b)
+        X, Y = np.where(swap, py, px), np.where(swap, px, py)
+    else:
+        A, B, X, Y = a, b, px, py
     D = A * A - B * B
     AX, BY = A * X, B * Y
     # Y == 0: on the major axis. Near the centre (A X <= D) the closest point leaves the axis.
@@ -318,45 +319,74 @@ def _closest_local(x: np.ndarray, y: np.ndarray, a: np.ndarray, b: np.ndarray):
         # Only the points still iterating are carried (each point's arithmetic is its own, so
         # the result is the same as iterating all of them in place).
         act = np.flatnonzero(~special & (hi > lo))
-        lo, hi, s_, ax, by, dd = lo[act], hi[act], s[act], AX[act], BY[act], D[act]
+        if len(act) < len(s):
+            lo, hi, s_, ax, by, dd = lo[act], hi[act], s[act], AX[act], BY[act], D[act]
+        else:  # every point iterates (lo, hi and s_ are replaced before anything writes them)
+            s_, ax, by, dd = s, AX, BY, D
+        # The round below does the same arithmetic as one expression per quantity, element by
+        # element (the same operands, the same order), with fewer numpy calls: temporaries
+        # updated in place, constants as 0-d arrays (a Python float is converted on every
+        # call), survivors taken by index (cheaper than a boolean mask).
+        one, minus_two, zero, rel, f_tol = (np.array(v) for v in (1.0, -2.0, 0.0, 4e-16, 1e-15))
+        k = len(act)
         for _ in range(200):
-            if not len(act):
+            if not k:
                 break
             sd = s_ + dd
             g1 = ax / sd
             g2 = by / s_
             g1 *= g1
             g2 *= g2
-            f = g1 + g2 - 1.0  # F(s) = (A X / (s + D))^2 + (B Y / s)^2 - 1
-            df = -2.0 * (g1 / sd + g2 / s_)
+            f = g1 + g2
+            f -= one  # F(s) = (A X / (s + D))^2 + (B Y / s)^2 - 1
+            df = g1 / sd
+            df += g2 / s_
+            df *= minus_two  # F'(s) = -2 (g1 / (s + D) + g2 / s)
             # F >= 0 at s (s never passes the root), so s is a lower bound.
-            newton = np.where((df < 0) & (f > 0), s_ - f / df, s_)
-            mid = np.sqrt(lo * hi)
-            m1 = ax / (mid + dd)
+            newton = np.where((df < zero) & (f > zero), s_ - f / df, s_)
+            mid = lo * hi
+            np.sqrt(mid, out=mid)
+            m1 = mid + dd
+            np.divide(ax, m1, out=m1)
+            m1 *= m1
             m2 = by / mid
-            above = m1 * m1 + m2 * m2 - 1.0 >= 0  # F(mid) >= 0: the root is above mid
+            m2 *= m2
+            m1 += m2
+            # F(mid) >= 0: the root is above mid (v - 1 >= 0 exactly when v >= 1: a difference
+            # from 1 never rounds to zero or changes sign)
+            above = m1 >= one
             lo = np.where(above, np.maximum(lo, mid), lo)
             hi = np.where(above, hi, np.minimum(hi, mid))
-            s_new = np.minimum(np.maximum(newton, lo), hi)
-            lo = np.maximum(lo, s_new)
-            done = (s_new - s_ <= 4e-16 * s_new) & (f <= 1e-15) | (hi - lo <= 4e-16 * hi)
+            s_new = np.maximum(newton, lo, out=newton)
+            np.minimum(s_new, hi, out=s_new)
+            np.maximum(lo, s_new, out=lo)  # lo is np.where's new array, no one else's
+            # done: (s_new - s <= 4e-16 s_new) & (f <= 1e-15) | (hi - lo <= 4e-16 hi)
+            step = s_new - s_
+            done = step <= s_new * rel
+            done &= f <= f_tol
+            gap = hi - lo
+            done |= gap <= hi * rel
             s[act] = s_new
-            if done.any():
-                keep = ~done
+            if np.count_nonzero(done):
+                keep = np.flatnonzero(np.logical_not(done, out=done))
                 act, lo, hi, s_ = act[keep], lo[keep], hi[keep], s_new[keep]
                 ax, by, dd = ax[keep], by[keep], dd[keep]
+                k = len(act)
             else:
                 s_ = s_new
         qx = A * A * X / (s + D)
         qy = np.where(Y > 0, B * B * Y / s, 0.0)
-        sqx = np.where(D > 0, A * AX / D, 0.0)
-        sqy = B * np.sqrt(np.clip(1.0 - (sqx / A) ** 2, 0.0, None))
-    qx = np.where(special, sqx, qx)
-    qy = np.where(special, sqy, qy)
+        if special.any():
+            sqx = np.where(D > 0, A * AX / D, 0.0)
+            sqy = B * np.sqrt(np.clip(1.0 - (sqx / A) ** 2, 0.0, None))
+            qx = np.where(special, sqx, qx)
+            qy = np.where(special, sqy, qy)
     # On the major axis beyond the special region the closest point is the vertex (A, 0).
-    qx = np.where(on_axis & ~special, A, qx)
-    qx, qy = np.where(swap, qy, qx), np.where(swap, qx, qy)
-    return qx.reshape(shape) * sx, qy.reshape(shape) * sy
+    if on_axis.any():
+        qx = np.where(on_axis & ~special, A, qx)
+    if swapped:
+        qx, qy = np.where(swap, qy, qx), np.where(swap, qx, qy)
+    return (qx * np.where(x < 0, -1.0, 1.0)).reshape(shape), (qy * np.where(y < 0, -1.0, 1.0)).reshape(shape)
 
 
 def closest_boundary_points(points, ellipses: Ellipses) -> np.ndarray:
