@@ -31,6 +31,8 @@ True
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
+from itertools import pairwise
 
 import numpy as np
 
@@ -134,6 +136,44 @@ class Ellipses:
 
     def areas(self) -> np.ndarray:
         return np.pi * self.semi_axes[:, 0] * self.semi_axes[:, 1]
+
+    @cached_property
+    def _parts(self) -> _Parts:
+        """The per-ellipse arrays the exact tests read on every call, computed on first use.
+        An Ellipses does not change (from_arrays makes its arrays read-only), and a world's
+        covers are judged run after run: the same values as computing them each call."""
+        return _Parts(self)
+
+
+class _Parts:
+    """Per-ellipse arrays of one :class:`Ellipses` (see ``Ellipses._parts``), read-only."""
+
+    def __init__(self, e: Ellipses):
+        self.cx, self.cy = e.centers[:, 0], e.centers[:, 1]
+        self.a, self.b = e.semi_axes[:, 0], e.semi_axes[:, 1]
+        self.cos, self.sin = e.cos, e.sin
+        self.amax = e.semi_axes.max(axis=1)
+        self.amin = e.semi_axes.min(axis=1)
+        self.boxes = e.bounding_boxes()
+        # first_collision's pad of the boxes: far beyond rounding, so the exact test decides
+        half = 0.5 * (self.boxes[:, 2:] - self.boxes[:, :2])
+        self.box_pad = 1e-9 * half.max(axis=1) + 1e-12 * np.abs(self.boxes).max(axis=1)
+        for v in vars(self).values():
+            v.setflags(write=False)
+        self._ellipses = e
+        self._tree = None
+
+    def centre_tree(self):
+        """The k-d tree of the centres, the ellipses much larger than the typical one (paired
+        with every point instead: they would inflate every search radius) and the largest
+        semi-axis of the others; built on first use."""
+        if self._tree is None:
+            from scipy.spatial import cKDTree
+
+            big = self.amax > 4.0 * np.median(self.amax)
+            small_amax = float(self.amax[~big].max()) if (~big).any() else 0.0
+            self._tree = (cKDTree(self._ellipses.centers), np.flatnonzero(big), small_amax)
+        return self._tree
 
 
 def _points(points) -> np.ndarray:
@@ -445,12 +485,19 @@ def nearest_cover_distances(queries, chunk: int = 100_000) -> list[tuple[np.ndar
     a = np.concatenate([pt[4] for pt in parts])
     b = np.concatenate([pt[5] for pt in parts])
     qx, qy = _closest_local(loc[:, 0], loc[:, 1], a, b)
-    out, k = [], 0
-    for (m, rows, cols, loc_i, a_i, b_i), prep in zip(parts, preps):
-        sl = slice(k, k + len(rows))
-        out.append(_nearest_of(m, rows, cols, loc_i, a_i, b_i, qx[sl], qy[sl], prep.row_major_n))
-        k += len(rows)
-    return out
+    d = _signed_of(loc, a, b, qx, qy)  # every pair's, element by element as query by query
+    ms = [pt[0] for pt in parts]
+    ns = [prep.row_major_n for prep in preps]
+    cuts = np.cumsum([0] + [len(pt[1]) for pt in parts])
+    if (all(n and m * n <= 1_000_000 and len(pt[1]) for m, n, pt in zip(ms, ns, parts))
+            and sum(ms) * max(ns) <= 1_000_000 and np.isfinite(d).all()):
+        # every query takes the dense table: one table with the queries' rows one after the
+        # other (a row holds its own query's pairs only, so its argmin is the same pair)
+        starts = np.cumsum([0] + ms)
+        rows = np.concatenate([pt[1] + s for pt, s in zip(parts, starts)])
+        best, which = _nearest_pick(sum(ms), rows, np.concatenate([pt[2] for pt in parts]), d, max(ns))
+        return [(best[s:e], which[s:e]) for s, e in pairwise(starts)]
+    return [_nearest_pick(m, pt[1], pt[2], d[lo:hi], n) for m, n, pt, (lo, hi) in zip(ms, ns, parts, pairwise(cuts))]
 
 
 class _NearestPrep:
@@ -461,23 +508,13 @@ class _NearestPrep:
         n = len(ellipses)
         self.ellipses = ellipses
         self.n = n
-        self.amax = ellipses.semi_axes.max(axis=1)
-        self.amin = ellipses.semi_axes.min(axis=1)
         self.indexed = n > 64 and m > 64
-        # per ellipse, once: what each candidate pair reads (ellipses.take per call rebuilt them,
-        # cos and sin included, for every pair)
-        self.cx, self.cy = ellipses.centers[:, 0], ellipses.centers[:, 1]
-        self.cos, self.sin = ellipses.cos, ellipses.sin
-        self.a, self.b = ellipses.semi_axes[:, 0], ellipses.semi_axes[:, 1]
+        # per ellipse, once for the ellipse set: what each candidate pair reads
+        parts = ellipses._parts
+        self.amax, self.amin = parts.amax, parts.amin
+        self.cx, self.cy, self.cos, self.sin, self.a, self.b = parts.cx, parts.cy, parts.cos, parts.sin, parts.a, parts.b
         if self.indexed:
-            from scipy.spatial import cKDTree
-
-            self.tree = cKDTree(ellipses.centers)
-            # Ellipses much larger than the typical one would inflate every search radius; they
-            # are paired with every point instead.
-            big = self.amax > 4.0 * np.median(self.amax)
-            self.big_idx = np.flatnonzero(big)
-            self.small_amax = float(self.amax[~big].max()) if (~big).any() else 0.0
+            self.tree, self.big_idx, self.small_amax = parts.centre_tree()
 
     @property
     def row_major_n(self) -> int:
@@ -539,8 +576,18 @@ def _nearest_of(m: int, cand_rows, cand_cols, loc, a, b, qx, qy, n: int = 0) -> 
     ``n`` (the number of ellipses) when the pairs are in row-major order (each point's
     ellipses in increasing index): then a dense (m, n) table's argmin picks the same pair as
     the stable sort by (point, distance), the first of equal distances."""
+    return _nearest_pick(m, cand_rows, cand_cols, _signed_of(loc, a, b, qx, qy), n)
+
+
+def _signed_of(loc, a, b, qx, qy) -> np.ndarray:
+    """The signed distance of each candidate pair (negative inside): local point to its
+    closest boundary point (qx, qy)."""
     d = np.hypot(loc[:, 0] - qx, loc[:, 1] - qy)
-    d = np.where((loc[:, 0] / a) ** 2 + (loc[:, 1] / b) ** 2 < 1.0, -d, d)
+    return np.where((loc[:, 0] / a) ** 2 + (loc[:, 1] / b) ** 2 < 1.0, -d, d)
+
+
+def _nearest_pick(m: int, cand_rows, cand_cols, d, n: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_nearest_of` from the pairs' signed distances ``d``."""
     if n and m * n <= 1_000_000 and len(d) and np.isfinite(d).all():
         table = np.full((m, n), np.inf)
         table[cand_rows, cand_cols] = d
@@ -619,6 +666,21 @@ def _segment_entry_pairs(p0, p1, ell: Ellipses, tol: float | None) -> np.ndarray
     return np.where(t_out > t_in, t_in, np.nan)
 
 
+def _segment_entry_of(p0, p1, ellipses: Ellipses, index, tol: float | None) -> np.ndarray:
+    """:func:`_segment_entry_pairs` of the segments against ``ellipses.take(index)``, reading
+    the per-ellipse arrays at ``index`` (the same values, element by element) instead of
+    building the taken ellipses; both ends mapped in one pass."""
+    parts = ellipses._parts
+    c, s = parts.cos[index], parts.sin[index]
+    k = len(p0)
+    d = np.concatenate([p0, p1]) - np.concatenate([ellipses.centers[index]] * 2)  # _local_pairs
+    c2, s2 = np.concatenate([c, c]), np.concatenate([s, s])
+    u = np.stack([d[:, 0] * c2 + d[:, 1] * s2, -d[:, 0] * s2 + d[:, 1] * c2], axis=1)
+    u /= np.concatenate([ellipses.semi_axes[index]] * 2)
+    t_in, t_out = _entry_params(u[:k], u[k:], _shrink(ellipses, tol)[index])
+    return np.where(t_out > t_in, t_in, np.nan)
+
+
 @dataclass(frozen=True)
 class Collision:
     """Where a polyline first enters a cover: segment index, parameter, point and cover index."""
@@ -661,9 +723,7 @@ def first_collision(path, ellipses: Ellipses, tol: float | None = None) -> Colli
     if len(p0) * len(ellipses) <= 4096:
         # every pair whose boxes overlap: a segment outside an ellipse's box cannot enter it (the
         # boxes are padded far beyond rounding, so the exact test below decides every close call)
-        boxes = ellipses.bounding_boxes()
-        half = 0.5 * (boxes[:, 2:] - boxes[:, :2])
-        pad = 1e-9 * half.max(axis=1) + 1e-12 * np.abs(boxes).max(axis=1)
+        boxes, pad = ellipses._parts.boxes, ellipses._parts.box_pad
         lo, hi = np.minimum(p0, p1), np.maximum(p0, p1)
         near = ((lo[:, None, 0] <= boxes[None, :, 2] + pad) & (hi[:, None, 0] >= boxes[None, :, 0] - pad)
                 & (lo[:, None, 1] <= boxes[None, :, 3] + pad) & (hi[:, None, 1] >= boxes[None, :, 1] - pad))
@@ -672,7 +732,7 @@ def first_collision(path, ellipses: Ellipses, tol: float | None = None) -> Colli
         seg_idx, ell_idx = _candidate_pairs(p0, p1, ellipses)
     if len(seg_idx) == 0:
         return None
-    t = _segment_entry_pairs(p0[seg_idx], p1[seg_idx], ellipses.take(ell_idx), tol)
+    t = _segment_entry_of(p0[seg_idx], p1[seg_idx], ellipses, ell_idx, tol)
     hit = ~np.isnan(t)
     if not hit.any():
         return None
