@@ -854,10 +854,17 @@ def resample(path, spacing: float) -> tuple[np.ndarray, np.ndarray]:
     weight of each point (trapezoid rule), for arc-length-weighted means."""
     if not spacing > 0:
         raise ValueError(f"spacing must be a positive distance, got {spacing!r}")
-    p = _points(path)
+    return _resample(_points(path), spacing)[:2]
+
+
+def _resample(p: np.ndarray, spacing: float, seg: np.ndarray | None = None):
+    """:func:`resample` of the positions ``p`` (N, 2), given their segment lengths ``seg``
+    (``np.hypot(*np.diff(p, axis=0).T)``; computed when None): the points, their weights and
+    the lengths between consecutive points."""
     if len(p) < 2:
-        return p.copy(), np.ones(len(p))
-    seg = np.hypot(*np.diff(p, axis=0).T)
+        return p.copy(), np.ones(len(p)), np.zeros(0)
+    if seg is None:
+        seg = np.hypot(*np.diff(p, axis=0).T)
     counts = np.maximum(1, np.ceil(seg / spacing).astype(int))
     # segment i gives p[i] + (j / k_i)(p[i+1] - p[i]), j = 0..k_i - 1: all segments at once (the
     # same operations, element by element, as one segment at a time; the harness judges every
@@ -870,7 +877,7 @@ def resample(path, spacing: float) -> tuple[np.ndarray, np.ndarray]:
     w = np.zeros(len(pts))
     w[:-1] += ds / 2
     w[1:] += ds / 2
-    return pts, w
+    return pts, w, ds
 
 
 def wrap_angle(a):

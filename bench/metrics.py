@@ -207,14 +207,25 @@ def is_correct(world: World, status: str, proved: bool = False, expected: str | 
 
 def _xy(path) -> np.ndarray:
     """The path's positions with repeated points removed: (M, 2)."""
+    return _xy_seg(path)[0]
+
+
+def _xy_seg(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_xy`, the lengths of its segments and those of the path's own positions (the
+    same array when nothing was removed), each as ``np.hypot(*np.diff(p, axis=0).T)``: the
+    metrics below share them instead of computing them again."""
     p = np.asarray(path, dtype=float)[:, :2]
     if len(p) < 2:
-        return p
+        return p, np.zeros(0), np.zeros(0)
     extent = float(np.hypot(*(p.max(axis=0) - p.min(axis=0))))
+    seg = np.hypot(*np.diff(p, axis=0).T)
     keep = np.empty(len(p), dtype=bool)
     keep[0] = True
-    np.greater(np.hypot(*np.diff(p, axis=0).T), DUPLICATE_TOL * extent, out=keep[1:])
-    return p if keep.all() else p[keep]
+    np.greater(seg, DUPLICATE_TOL * extent, out=keep[1:])
+    if keep.all():
+        return p, seg, seg
+    xy = p[keep]
+    return xy, np.hypot(*np.diff(xy, axis=0).T), seg
 
 
 def _body_distance(points: np.ndarray, world: World) -> np.ndarray:
@@ -250,30 +261,37 @@ def clearance(world: World, path) -> dict[str, float | None]:
     """Minimum and arc-length-weighted mean clearance of the robot centre along the path, to the
     obstacle bodies (``min_clearance``, ``mean_clearance``) and to the safety covers
     (``min_cover_clearance``, ...). None for a world without obstacles (the clearance is infinite)."""
-    return _clearance_of(world, _xy(path))
+    xy, seg, _ = _xy_seg(path)
+    return _clearance_of(world, xy, seg)
 
 
 def _arc_length(p: np.ndarray) -> np.ndarray:
     """Cumulative arc length at each vertex of a polyline (N, 2), 0 at the first."""
-    s = np.empty(len(p))
+    return _arc_length_of(np.hypot(*np.diff(p, axis=0).T))
+
+
+def _arc_length_of(seg: np.ndarray) -> np.ndarray:
+    """:func:`_arc_length` from the polyline's segment lengths."""
+    s = np.empty(len(seg) + 1)
     s[0] = 0.0
-    np.cumsum(np.hypot(*np.diff(p, axis=0).T), out=s[1:])
+    np.cumsum(seg, out=s[1:])
     return s
 
 
-def _clearance_of(world: World, xy: np.ndarray) -> dict[str, float | None]:
-    """:func:`clearance` of the positions ``xy`` (repeated points already removed)."""
+def _clearance_of(world: World, xy: np.ndarray, seg: np.ndarray) -> dict[str, float | None]:
+    """:func:`clearance` of the positions ``xy`` (repeated points already removed), whose
+    segment lengths are ``seg``."""
     out: dict[str, float | None] = dict.fromkeys(
         ("min_clearance", "mean_clearance", "min_cover_clearance", "mean_cover_clearance"))
     if not len(world.obstacles) or not len(xy):
         return out
     x0, y0, x1, y1 = world.bounds
-    length = geometry.path_length(xy)
+    length = float(np.sum(seg))  # geometry.path_length(xy)
     spacing = max(math.hypot(x1 - x0, y1 - y0) * CLEARANCE_SPACING, length / MAX_CLEARANCE_SAMPLES)
-    pts, w = geometry.resample(xy, spacing)
+    pts, w, sample_seg = geometry._resample(xy, spacing, seg)
     total = float(w.sum())
-    vertex_s = _arc_length(xy)
-    sample_s = _arc_length(pts)
+    vertex_s = _arc_length_of(seg)
+    sample_s = _arc_length_of(sample_seg)
     ds = _distances(world, [pts, pts])
     mins = _refine_mins(world, xy, vertex_s, sample_s, ds)
     for prefix, d, best in zip(("", "cover_"), ds, mins):
@@ -315,9 +333,13 @@ def ompl_smoothness(path) -> float:
     Pairs with ``acos`` argument outside (-1, 1) (straight or a degenerate triangle) add nothing,
     as in OMPL. 0 for a straight path; smaller is smoother."""
     p = np.asarray(path, dtype=float)[:, :2]
+    return _ompl_smoothness_of(p, np.hypot(*np.diff(p, axis=0).T) if len(p) >= 3 else None)
+
+
+def _ompl_smoothness_of(p: np.ndarray, seg: np.ndarray | None) -> float:
+    """:func:`ompl_smoothness` of the positions ``p`` (N, 2) whose segment lengths are ``seg``."""
     if len(p) < 3:
         return 0.0
-    seg = np.hypot(*np.diff(p, axis=0).T)
     a, b = seg[:-1], seg[1:]
     c = np.hypot(*(p[2:] - p[:-2]).T)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -334,16 +356,17 @@ def smoothness(path) -> dict[str, float | int | None]:
     ``cusps`` (heading changes above :data:`CUSP_ANGLE`), ``max_curvature`` (largest discrete
     curvature ``2 |turn| / (a + b)`` at a vertex between segments of lengths a and b) and
     ``smoothness`` (:func:`ompl_smoothness`)."""
-    return _smoothness_of(_xy(path))
+    xy, seg, _ = _xy_seg(path)
+    return _smoothness_of(xy, seg)
 
 
-def _smoothness_of(xy: np.ndarray) -> dict[str, float | int | None]:
-    """:func:`smoothness` of the positions ``xy`` (repeated points already removed)."""
+def _smoothness_of(xy: np.ndarray, seg: np.ndarray) -> dict[str, float | int | None]:
+    """:func:`smoothness` of the positions ``xy`` (repeated points already removed), whose
+    segment lengths are ``seg``."""
     if len(xy) < 2:
         return {"total_turning": None, "angle_over_length": None, "cusps": None,
                 "max_curvature": None, "smoothness": None}
     d = np.diff(xy, axis=0)
-    seg = np.hypot(d[:, 0], d[:, 1])
     turn = np.abs(geometry.wrap_angle(np.diff(np.arctan2(d[:, 1], d[:, 0]))))
     length = float(seg.sum())
     total = float(turn.sum())
@@ -353,7 +376,7 @@ def _smoothness_of(xy: np.ndarray) -> dict[str, float | int | None]:
         "angle_over_length": total / length if length > 0 else None,
         "cusps": int(np.count_nonzero(turn > CUSP_ANGLE)),
         "max_curvature": float(curvature.max()) if len(curvature) else 0.0,
-        "smoothness": ompl_smoothness(xy),
+        "smoothness": _ompl_smoothness_of(xy, seg),
     }
 
 
@@ -429,14 +452,14 @@ def evaluate(world: World, result: PlanResult, optimal_length: float | None = No
         "optimal_length": optimal_length,
     }
     if usable:
-        length = geometry.path_length(path)
+        xy, seg, path_seg = _xy_seg(path)  # once for all: the path's length, clearance, smoothness
+        length = float(np.sum(path_seg))  # geometry.path_length(path)
         out["path_length"] = length
         out["performance_index"] = length / world.straight_distance if world.straight_distance > 0 else None
         if status == "success" and optimal_length:
             out["optimality_ratio"] = length / optimal_length
-        xy = _xy(path)  # once for both
-        out.update(_clearance_of(world, xy))
-        out.update(_smoothness_of(xy))
+        out.update(_clearance_of(world, xy, seg))
+        out.update(_smoothness_of(xy, seg))
     trace = result.trace if isinstance(result.trace, Mapping) else {}
     out.update(trace_figures(trace))
     out.update(chord_figures(world, path if usable else None, trace, status))
@@ -490,6 +513,16 @@ def chord_vertices(path, starts, tol: float) -> list[int] | None:
     # each start searches from the vertex the previous one matched; up to a million pairs, all
     # the distances come from one array operation (the same values as one start at a time)
     dense = len(starts) * len(xy) <= 1_000_000
+    if dense and len(xy):
+        # a start that is a vertex exactly (a planner's own point: the usual case) is at distance
+        # 0 from it, and nothing is nearer: the argmin below picks its first equal vertex, which
+        # equality tests find at a fraction of the distances' cost
+        equal = xy[None, :, 0] == starts[:, None, 0]
+        equal &= xy[None, :, 1] == starts[:, None, 1]
+        if equal.any(axis=1).all():
+            first = equal.argmax(axis=1)
+            if np.all(first[1:] >= first[:-1]):
+                return None if 0.0 > tol else first.tolist()
     dist = np.hypot(xy[None, :, 0] - starts[:, None, 0], xy[None, :, 1] - starts[:, None, 1]) if dense else None
     if dist is not None and len(xy):
         # each start's nearest vertex over the whole path (the first of equal ones); when these
