@@ -334,7 +334,9 @@ def _closest_local(x: np.ndarray, y: np.ndarray, a: np.ndarray, b: np.ndarray):
     when it starts next to the pole (points near the axis of a thin ellipse). Working in s
     (Eberly's t plus B^2) rather than t keeps full precision there. Arrays broadcast together.
     """
-    x, y, a, b = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, a, b)))
+    x, y, a, b = (np.asarray(v, dtype=float) for v in (x, y, a, b))
+    if not x.shape == y.shape == a.shape == b.shape:  # (np.broadcast_arrays costs ~10 us)
+        x, y, a, b = np.broadcast_arrays(x, y, a, b)
     shape = x.shape
     x, y, a, b = (v.reshape(-1) for v in (x, y, a, b))  # flat: the iteration indexes points
     px, py = np.abs(x), np.abs(y)
@@ -372,6 +374,8 @@ def _closest_local(x: np.ndarray, y: np.ndarray, a: np.ndarray, b: np.ndarray):
         for _ in range(200):
             if not k:
                 break
+            # (sd, g1, g2 and df are this round's own arrays: once read, each holds the next
+            # quantity instead of a new one)
             sd = s_ + dd
             g1 = ax / sd
             g2 = by / s_
@@ -380,32 +384,33 @@ def _closest_local(x: np.ndarray, y: np.ndarray, a: np.ndarray, b: np.ndarray):
             f = g1 + g2
             f -= one  # F(s) = (A X / (s + D))^2 + (B Y / s)^2 - 1
             df = g1 / sd
-            df += g2 / s_
+            df += np.divide(g2, s_, out=g2)
             df *= minus_two  # F'(s) = -2 (g1 / (s + D) + g2 / s)
             # F >= 0 at s (s never passes the root), so s is a lower bound.
-            newton = np.where((df < zero) & (f > zero), s_ - f / df, s_)
+            newton_ok = df < zero
+            newton_ok &= f > zero
+            step = np.divide(f, df, out=sd)
+            newton = np.where(newton_ok, np.subtract(s_, step, out=step), s_)
             mid = lo * hi
             np.sqrt(mid, out=mid)
-            m1 = mid + dd
+            m1 = np.add(mid, dd, out=g1)
             np.divide(ax, m1, out=m1)
             m1 *= m1
-            m2 = by / mid
+            m2 = np.divide(by, mid, out=g2)
             m2 *= m2
             m1 += m2
             # F(mid) >= 0: the root is above mid (v - 1 >= 0 exactly when v >= 1: a difference
             # from 1 never rounds to zero or changes sign)
             above = m1 >= one
-            lo = np.where(above, np.maximum(lo, mid), lo)
-            hi = np.where(above, hi, np.minimum(hi, mid))
+            lo = np.where(above, np.maximum(lo, mid, out=df), lo)
+            hi = np.where(above, hi, np.minimum(hi, mid, out=g1))
             s_new = np.maximum(newton, lo, out=newton)
             np.minimum(s_new, hi, out=s_new)
             np.maximum(lo, s_new, out=lo)  # lo is np.where's new array, no one else's
             # done: (s_new - s <= 4e-16 s_new) & (f <= 1e-15) | (hi - lo <= 4e-16 hi)
-            step = s_new - s_
-            done = step <= s_new * rel
+            done = np.subtract(s_new, s_, out=df) <= np.multiply(s_new, rel, out=g1)
             done &= f <= f_tol
-            gap = hi - lo
-            done |= gap <= hi * rel
+            done |= np.subtract(hi, lo, out=df) <= np.multiply(hi, rel, out=g1)
             s[act] = s_new
             if np.count_nonzero(done):
                 keep = np.flatnonzero(np.logical_not(done, out=done))
