@@ -157,11 +157,24 @@ class _Parts:
         self.boxes = e.bounding_boxes()
         # first_collision's pad of the boxes: far beyond rounding, so the exact test decides
         half = 0.5 * (self.boxes[:, 2:] - self.boxes[:, :2])
-        self.box_pad = 1e-9 * half.max(axis=1) + 1e-12 * np.abs(self.boxes).max(axis=1)
-        for v in vars(self).values():
+        pad = 1e-9 * half.max(axis=1) + 1e-12 * np.abs(self.boxes).max(axis=1)
+        self.padded_boxes = (self.boxes[:, 0] - pad, self.boxes[:, 1] - pad, self.boxes[:, 2] + pad,
+                             self.boxes[:, 3] + pad)
+        for v in (self.cx, self.cy, self.a, self.b, self.cos, self.sin, self.amax, self.amin, self.boxes,
+                  *self.padded_boxes):
             v.setflags(write=False)
         self._ellipses = e
         self._tree = None
+        self._box_tree = None
+
+    def box_tree(self):
+        """shapely's STRtree of the bounding boxes, built on first use."""
+        if self._box_tree is None:
+            import shapely
+
+            b = self.boxes
+            self._box_tree = shapely.STRtree(shapely.box(b[:, 0], b[:, 1], b[:, 2], b[:, 3]))
+        return self._box_tree
 
     def centre_tree(self):
         """The k-d tree of the centres, the ellipses much larger than the typical one (paired
@@ -539,11 +552,18 @@ class _NearestPrep:
             # with the differences kept: they are the candidates' offsets below
             dx = pc[:, 0, None] - self.cx[None, :]
             dy = pc[:, 1, None] - self.cy[None, :]
-            dc = np.sqrt(dx * dx + dy * dy)
+            dc = dx * dx
+            dc += dy * dy
+            np.sqrt(dc, out=dc)
             lower = dc - amax[None, :]
-            upper = np.min(dc - amin[None, :], axis=1)
-            cand_rows, cand_cols = np.nonzero(lower <= upper[:, None] + 1e-12 * (dc + amax[None, :]))
-            ox, oy = dx[cand_rows, cand_cols], dy[cand_rows, cand_cols]
+            upper = (dc - amin[None, :]).min(axis=1)
+            pad = dc + amax[None, :]
+            pad *= 1e-12
+            pad += upper[:, None]
+            # by flat index: the same pairs in the same order as np.nonzero's rows and columns
+            flat = np.flatnonzero(lower <= pad)
+            cand_rows, cand_cols = np.divmod(flat, self.n)
+            ox, oy = dx.take(flat), dy.take(flat)
         else:
             tree, n, big_idx = self.tree, self.n, self.big_idx
             # Upper bound from the few nearest centres, then every ellipse whose lower bound
@@ -700,8 +720,7 @@ def _candidate_pairs(p0: np.ndarray, p1: np.ndarray, ellipses: Ellipses):
     """(segment, ellipse) pairs whose bounding boxes overlap, through shapely's STRtree."""
     import shapely
 
-    boxes = ellipses.bounding_boxes()
-    tree = shapely.STRtree(shapely.box(boxes[:, 0], boxes[:, 1], boxes[:, 2], boxes[:, 3]))
+    tree = ellipses._parts.box_tree()
     lo = np.minimum(p0, p1)
     hi = np.maximum(p0, p1)
     seg_boxes = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
@@ -728,10 +747,12 @@ def first_collision(path, ellipses: Ellipses, tol: float | None = None) -> Colli
     if len(p0) * len(ellipses) <= 4096:
         # every pair whose boxes overlap: a segment outside an ellipse's box cannot enter it (the
         # boxes are padded far beyond rounding, so the exact test below decides every close call)
-        boxes, pad = ellipses._parts.boxes, ellipses._parts.box_pad
+        bx0, by0, bx1, by1 = ellipses._parts.padded_boxes
         lo, hi = np.minimum(p0, p1), np.maximum(p0, p1)
-        near = ((lo[:, None, 0] <= boxes[None, :, 2] + pad) & (hi[:, None, 0] >= boxes[None, :, 0] - pad)
-                & (lo[:, None, 1] <= boxes[None, :, 3] + pad) & (hi[:, None, 1] >= boxes[None, :, 1] - pad))
+        near = lo[:, None, 0] <= bx1[None, :]
+        near &= hi[:, None, 0] >= bx0[None, :]
+        near &= lo[:, None, 1] <= by1[None, :]
+        near &= hi[:, None, 1] >= by0[None, :]
         seg_idx, ell_idx = np.nonzero(near)
     else:
         seg_idx, ell_idx = _candidate_pairs(p0, p1, ellipses)

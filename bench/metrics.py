@@ -454,8 +454,9 @@ def evaluate(world: World, result: PlanResult, optimal_length: float | None = No
     if usable:
         xy, seg, path_seg = _xy_seg(path)  # once for all: the path's length, clearance, smoothness
         length = float(np.sum(path_seg))  # geometry.path_length(path)
+        straight = world.straight_distance
         out["path_length"] = length
-        out["performance_index"] = length / world.straight_distance if world.straight_distance > 0 else None
+        out["performance_index"] = length / straight if straight > 0 else None
         if status == "success" and optimal_length:
             out["optimality_ratio"] = length / optimal_length
         out.update(_clearance_of(world, xy, seg))
@@ -570,5 +571,6 @@ def chord_figures(world: World, path, trace: Mapping[str, Any], status: str) -> 
     if idx is None or idx[0] != 0:
         return none
     length = chord_length(np.asarray(path, dtype=float)[idx], world.goal)
-    pi = length / world.straight_distance if world.straight_distance > 0 else None
+    straight = world.straight_distance
+    pi = length / straight if straight > 0 else None
     return {"chord_length": length, "chord_performance_index": pi}
