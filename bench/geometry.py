@@ -734,7 +734,7 @@ def first_collision(path, ellipses: Ellipses, tol: float | None = None) -> Colli
     A path of a single point collides when that point is inside. Uses a bounding-box
     index to pair segments with nearby ellipses only, then the exact segment test.
     """
-    p = _points(path)
+    p = np.ascontiguousarray(_points(path))  # (a heading column would make every step strided)
     if len(ellipses) == 0 or len(p) == 0:
         return None
     if len(p) == 1:
@@ -898,11 +898,16 @@ def _resample(p: np.ndarray, spacing: float, seg: np.ndarray | None = None):
     seg_of = np.repeat(np.arange(len(counts)), counts)
     j = np.arange(len(seg_of)) - np.repeat(np.cumsum(counts) - counts, counts)
     t = (j / counts[seg_of])[:, None]
-    pts = np.concatenate([p[seg_of] + t * (p[seg_of + 1] - p[seg_of]), p[-1:]])
+    start = p[seg_of]
+    pts = np.empty((len(seg_of) + 1, 2))
+    np.multiply(t, p[seg_of + 1] - start, out=pts[:-1])
+    pts[:-1] += start  # start + t (end - start), into place
+    pts[-1] = p[-1]
     ds = np.hypot(*np.diff(pts, axis=0).T)
+    half = ds / 2
     w = np.zeros(len(pts))
-    w[:-1] += ds / 2
-    w[1:] += ds / 2
+    w[:-1] += half
+    w[1:] += half
     return pts, w, ds
 
 

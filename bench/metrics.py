@@ -214,10 +214,14 @@ def _xy_seg(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`_xy`, the lengths of its segments and those of the path's own positions (the
     same array when nothing was removed), each as ``np.hypot(*np.diff(p, axis=0).T)``: the
     metrics below share them instead of computing them again."""
-    p = np.asarray(path, dtype=float)[:, :2]
+    # contiguous (a path's third column, the heading, would make every step below strided);
+    # the extent from each column's max and min (a reduction along axis 0 of an (N, 2) array
+    # costs ten times as much)
+    p = np.ascontiguousarray(np.asarray(path, dtype=float)[:, :2])
     if len(p) < 2:
         return p, np.zeros(0), np.zeros(0)
-    extent = float(np.hypot(*(p.max(axis=0) - p.min(axis=0))))
+    x, y = p[:, 0], p[:, 1]
+    extent = float(np.hypot(x.max() - x.min(), y.max() - y.min()))
     seg = np.hypot(*np.diff(p, axis=0).T)
     keep = np.empty(len(p), dtype=bool)
     keep[0] = True
