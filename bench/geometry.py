@@ -556,7 +556,9 @@ class _NearestPrep:
             dc += dy * dy
             np.sqrt(dc, out=dc)
             lower = dc - amax[None, :]
-            upper = (dc - amin[None, :]).min(axis=1)
+            # (the minimum over each row, taken down the columns of the transposed table: a
+            # reduction along a short last axis costs several times as much)
+            upper = np.ascontiguousarray((dc - amin[None, :]).T).min(axis=0)
             pad = dc + amax[None, :]
             pad *= 1e-12
             pad += upper[:, None]
@@ -616,7 +618,7 @@ def _nearest_pick(m: int, cand_rows, cand_cols, d, n: int = 0) -> tuple[np.ndarr
     if n and m * n <= 1_000_000 and len(d) and np.isfinite(d).all():
         table = np.full((m, n), np.inf)
         table[cand_rows, cand_cols] = d
-        blk_idx = np.argmin(table, axis=1)
+        blk_idx = table.argmin(axis=1)
         blk = table[np.arange(m), blk_idx]
         has = np.zeros(m, dtype=bool)
         has[cand_rows] = True
