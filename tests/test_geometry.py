@@ -738,3 +738,15 @@ def test_nearest_distance_of_few_ellipses_equals_the_pairwise_exact_distance():
         assert np.allclose(d, full.min(axis=1), rtol=0, atol=1e-12)
         assert np.allclose(d, full[np.arange(len(pts)), j], rtol=0, atol=1e-12)  # j is where it is
     assert not np.isin(g.nearest_cover_distance(pts, twin)[1], [9, 10]).any()
+
+
+def test_an_ellipse_sets_parts_are_its_arrays_computed_once_and_read_only():
+    rng = np.random.default_rng(12)
+    e = Ellipses.from_arrays(rng.uniform(0, 10, (9, 2)), rng.uniform(0.1, 3, (9, 2)), rng.uniform(-3, 3, 9))
+    parts = e._parts
+    assert e._parts is parts  # computed once
+    assert np.array_equal(parts.boxes, e.bounding_boxes()) and np.array_equal(parts.cos, e.cos)
+    assert np.array_equal(parts.amax, e.semi_axes.max(axis=1)) and np.array_equal(parts.amin, e.semi_axes.min(axis=1))
+    for v in (parts.cx, parts.cos, parts.amax, parts.boxes, *parts.padded_boxes):
+        assert not v.flags.writeable
+    assert parts.centre_tree() is parts.centre_tree() and parts.box_tree() is parts.box_tree()

@@ -365,3 +365,48 @@ def test_evaluate_measures_clearance_and_smoothness_as_their_own_functions():
         m = evaluate(w, result(path))
         assert {k: m[k] for k in clearance(w, path)} == clearance(w, path)
         assert {k: m[k] for k in smoothness(path)} == smoothness(path)
+
+
+def _xy_before_sharing(path):
+    """metrics._xy as it was before evaluate shared the segment lengths: the reference."""
+    p = np.asarray(path, dtype=float)[:, :2]
+    if len(p) < 2:
+        return p
+    extent = float(np.hypot(*(p.max(axis=0) - p.min(axis=0))))
+    keep = np.r_[True, np.hypot(*np.diff(p, axis=0).T) > metrics.DUPLICATE_TOL * extent]
+    return p if keep.all() else p[keep]
+
+
+def test_evaluate_shares_segment_lengths_and_gets_each_figure_as_computed_apart():
+    from bench import geometry
+
+    w = make_world([CIRCLE, {"id": "e", "ellipse": {"center": [5.1, 5.2], "semi_axes": [2, 0.6], "angle": 0.4}}])
+    rng = np.random.default_rng(6)
+    walk = np.c_[np.linspace(0, 10, 80), rng.uniform(-3, 7, 80), rng.uniform(-3, 3, 80)]  # with headings
+    # repeated points (one a hair off: the segment around it changes), removed for clearance and smoothness
+    walk[[20, 21, 50]] = walk[[19, 19, 49]] + [[0, 0, 0], [3e-13, 0, 0], [0, 0, 0]]
+    for path in (walk, walk[:, :2], [[0, 3], [10, 3]], [[0, 3], [0, 3], [10, 3]]):
+        m = evaluate(w, result(path))
+        xy = _xy_before_sharing(path)
+        assert m["path_length"] == geometry.path_length(path)
+        assert m["performance_index"] == geometry.path_length(path) / w.straight_distance
+        assert m["smoothness"] == metrics.ompl_smoothness(xy)
+        assert {k: m[k] for k in clearance(w, path)} == _clearance_one_distance_at_a_time(w, path)
+        pts, wts = geometry.resample(xy, 0.05)
+        got = geometry._resample(np.ascontiguousarray(xy), 0.05, np.hypot(*np.diff(xy, axis=0).T))
+        assert np.array_equal(got[0], pts) and np.array_equal(got[1], wts)
+        assert np.array_equal(got[2], np.hypot(*np.diff(pts, axis=0).T))
+
+
+def test_chord_vertices_of_starts_that_are_vertices_exactly():
+    # the equality shortcut: each start's first equal vertex, as the distances' argmin picks it
+    rng = np.random.default_rng(8)
+    path = np.cumsum(rng.normal(0, 1, (200, 2)), axis=0)
+    path[[60, 130]] = path[40]  # the path comes back to vertex 40's point twice
+    for idx in ([0, 40, 90, 150], [0, 90, 130], [0, 130, 60], [0, 0, 17]):  # [0, 130, 60]: goes back
+        starts = path[idx]
+        want = _chord_vertices_one_start_at_a_time(path, starts, 1e-9)
+        assert metrics.chord_vertices(path, starts, 1e-9) == want
+        assert metrics.chord_vertices(path, starts, 0.0) == want
+        assert metrics.chord_vertices(path, starts, -1.0) is None  # nothing is within a negative tolerance
+    assert metrics.chord_vertices(path, path[[0, 130]], 1e-9) == [0, 40]  # the first of the equal vertices
