@@ -373,7 +373,7 @@ def _closest_local(x: np.ndarray, y: np.ndarray, a: np.ndarray, b: np.ndarray):
         s = lo.copy()
         # Only the points still iterating are carried (each point's arithmetic is its own, so
         # the result is the same as iterating all of them in place).
-        act = np.flatnonzero(~special & (hi > lo))
+        act = (~special & (hi > lo)).nonzero()[0]  # (np.flatnonzero without its wrapper)
         if len(act) < len(s):
             lo, hi, s_, ax, by, dd = lo[act], hi[act], s[act], AX[act], BY[act], D[act]
         else:  # every point iterates (lo, hi and s_ are replaced before anything writes them)
@@ -426,7 +426,7 @@ def _closest_local(x: np.ndarray, y: np.ndarray, a: np.ndarray, b: np.ndarray):
             done |= np.subtract(hi, lo, out=df) <= np.multiply(hi, rel, out=g1)
             s[act] = s_new
             if np.count_nonzero(done):
-                keep = np.flatnonzero(np.logical_not(done, out=done))
+                keep = np.logical_not(done, out=done).nonzero()[0]
                 act, lo, hi, s_ = act[keep], lo[keep], hi[keep], s_new[keep]
                 ax, by, dd = ax[keep], by[keep], dd[keep]
                 k = len(act)
@@ -563,7 +563,7 @@ class _NearestPrep:
             pad *= 1e-12
             pad += upper[:, None]
             # by flat index: the same pairs in the same order as np.nonzero's rows and columns
-            flat = np.flatnonzero(lower <= pad)
+            flat = (lower <= pad).ravel().nonzero()[0]
             cand_rows, cand_cols = np.divmod(flat, self.n)
             ox, oy = dx.take(flat), dy.take(flat)
         else:
