@@ -31,6 +31,8 @@ True
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
+from itertools import pairwise
 
 import numpy as np
 
@@ -134,6 +136,57 @@ class Ellipses:
 
     def areas(self) -> np.ndarray:
         return np.pi * self.semi_axes[:, 0] * self.semi_axes[:, 1]
+
+    @cached_property
+    def _parts(self) -> _Parts:
+        """The per-ellipse arrays the exact tests read on every call, computed on first use.
+        An Ellipses does not change (from_arrays makes its arrays read-only), and a world's
+        covers are judged run after run: the same values as computing them each call."""
+        return _Parts(self)
+
+
+class _Parts:
+    """Per-ellipse arrays of one :class:`Ellipses` (see ``Ellipses._parts``), read-only."""
+
+    def __init__(self, e: Ellipses):
+        self.cx, self.cy = e.centers[:, 0], e.centers[:, 1]
+        self.a, self.b = e.semi_axes[:, 0], e.semi_axes[:, 1]
+        self.cos, self.sin = e.cos, e.sin
+        self.amax = e.semi_axes.max(axis=1)
+        self.amin = e.semi_axes.min(axis=1)
+        self.boxes = e.bounding_boxes()
+        # first_collision's pad of the boxes: far beyond rounding, so the exact test decides
+        half = 0.5 * (self.boxes[:, 2:] - self.boxes[:, :2])
+        pad = 1e-9 * half.max(axis=1) + 1e-12 * np.abs(self.boxes).max(axis=1)
+        self.padded_boxes = (self.boxes[:, 0] - pad, self.boxes[:, 1] - pad, self.boxes[:, 2] + pad,
+                             self.boxes[:, 3] + pad)
+        for v in (self.cx, self.cy, self.a, self.b, self.cos, self.sin, self.amax, self.amin, self.boxes,
+                  *self.padded_boxes):
+            v.setflags(write=False)
+        self._ellipses = e
+        self._tree = None
+        self._box_tree = None
+
+    def box_tree(self):
+        """shapely's STRtree of the bounding boxes, built on first use."""
+        if self._box_tree is None:
+            import shapely
+
+            b = self.boxes
+            self._box_tree = shapely.STRtree(shapely.box(b[:, 0], b[:, 1], b[:, 2], b[:, 3]))
+        return self._box_tree
+
+    def centre_tree(self):
+        """The k-d tree of the centres, the ellipses much larger than the typical one (paired
+        with every point instead: they would inflate every search radius) and the largest
+        semi-axis of the others; built on first use."""
+        if self._tree is None:
+            from scipy.spatial import cKDTree
+
+            big = self.amax > 4.0 * np.median(self.amax)
+            small_amax = float(self.amax[~big].max()) if (~big).any() else 0.0
+            self._tree = (cKDTree(self._ellipses.centers), np.flatnonzero(big), small_amax)
+        return self._tree
 
 
 def _points(points) -> np.ndarray:
@@ -294,18 +347,21 @@ def _closest_local(x: np.ndarray, y: np.ndarray, a: np.ndarray, b: np.ndarray):
     when it starts next to the pole (points near the axis of a thin ellipse). Working in s
     (Eberly's t plus B^2) rather than t keeps full precision there. Arrays broadcast together.
     """
-    x, y, a, b = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, a, b)))
-    sx = np.where(x < 0, -1.0, 1.0)
-    sy = np.where(y < 0, -1.0, 1.0)
+    x, y, a, b = (np.asarray(v, dtype=float) for v in (x, y, a, b))
+    if not x.shape == y.shape == a.shape == b.shape:  # (np.broadcast_arrays costs ~10 us)
+        x, y, a, b = np.broadcast_arrays(x, y, a, b)
     shape = x.shape
     x, y, a, b = (v.reshape(-1) for v in (x, y, a, b))  # flat: the iteration indexes points
     px, py = np.abs(x), np.abs(y)
-    # Work with the major axis along x; swap where it is not.
+    # Work with the major axis along x; swap where it is not. (Each np.where below that has
+    # no point to choose for is skipped: it would only copy.)
     swap = b > a
-    A = np.where(swap, b, a)
-    B = np.where(swap, a, b)
-    X = np.where(swap, py, px)
-    Y = np.where(swap, px, py)
+    swapped = bool(swap.any())
+    if swapped:
+        A, B = np.where(swap, b, a), np.where(swap, a, b)
+        X, Y = np.where(swap, py, px), np.where(swap, px, py)
+    else:
+        A, B, X, Y = a, b, px, py
     D = A * A - B * B
     AX, BY = A * X, B * Y
     # Y == 0: on the major axis. Near the centre (A X <= D) the closest point leaves the axis.
@@ -317,46 +373,78 @@ def _closest_local(x: np.ndarray, y: np.ndarray, a: np.ndarray, b: np.ndarray):
         s = lo.copy()
         # Only the points still iterating are carried (each point's arithmetic is its own, so
         # the result is the same as iterating all of them in place).
-        act = np.flatnonzero(~special & (hi > lo))
-        lo, hi, s_, ax, by, dd = lo[act], hi[act], s[act], AX[act], BY[act], D[act]
+        act = (~special & (hi > lo)).nonzero()[0]  # (np.flatnonzero without its wrapper)
+        if len(act) < len(s):
+            lo, hi, s_, ax, by, dd = lo[act], hi[act], s[act], AX[act], BY[act], D[act]
+        else:  # every point iterates (lo, hi and s_ are replaced before anything writes them)
+            s_, ax, by, dd = s, AX, BY, D
+        # The round below does the same arithmetic as one expression per quantity, element by
+        # element (the same operands, the same order), with fewer numpy calls: temporaries
+        # updated in place, constants as 0-d arrays (a Python float is converted on every
+        # call), survivors taken by index (cheaper than a boolean mask).
+        one, minus_two, zero, rel, f_tol = (np.array(v) for v in (1.0, -2.0, 0.0, 4e-16, 1e-15))
+        k = len(act)
         for _ in range(200):
-            if not len(act):
+            if not k:
                 break
+            # (sd, g1, g2 and df are this round's own arrays: once read, each holds the next
+            # quantity instead of a new one)
             sd = s_ + dd
             g1 = ax / sd
             g2 = by / s_
             g1 *= g1
             g2 *= g2
-            f = g1 + g2 - 1.0  # F(s) = (A X / (s + D))^2 + (B Y / s)^2 - 1
-            df = -2.0 * (g1 / sd + g2 / s_)
+            f = g1 + g2
+            f -= one  # F(s) = (A X / (s + D))^2 + (B Y / s)^2 - 1
+            df = g1 / sd
+            df += np.divide(g2, s_, out=g2)
+            df *= minus_two  # F'(s) = -2 (g1 / (s + D) + g2 / s)
             # F >= 0 at s (s never passes the root), so s is a lower bound.
-            newton = np.where((df < 0) & (f > 0), s_ - f / df, s_)
-            mid = np.sqrt(lo * hi)
-            m1 = ax / (mid + dd)
-            m2 = by / mid
-            above = m1 * m1 + m2 * m2 - 1.0 >= 0  # F(mid) >= 0: the root is above mid
-            lo = np.where(above, np.maximum(lo, mid), lo)
-            hi = np.where(above, hi, np.minimum(hi, mid))
-            s_new = np.minimum(np.maximum(newton, lo), hi)
-            lo = np.maximum(lo, s_new)
-            done = (s_new - s_ <= 4e-16 * s_new) & (f <= 1e-15) | (hi - lo <= 4e-16 * hi)
+            newton_ok = df < zero
+            newton_ok &= f > zero
+            step = np.divide(f, df, out=sd)
+            newton = np.where(newton_ok, np.subtract(s_, step, out=step), s_)
+            mid = lo * hi
+            np.sqrt(mid, out=mid)
+            m1 = np.add(mid, dd, out=g1)
+            np.divide(ax, m1, out=m1)
+            m1 *= m1
+            m2 = np.divide(by, mid, out=g2)
+            m2 *= m2
+            m1 += m2
+            # F(mid) >= 0: the root is above mid (v - 1 >= 0 exactly when v >= 1: a difference
+            # from 1 never rounds to zero or changes sign)
+            above = m1 >= one
+            lo = np.where(above, np.maximum(lo, mid, out=df), lo)
+            hi = np.where(above, hi, np.minimum(hi, mid, out=g1))
+            s_new = np.maximum(newton, lo, out=newton)
+            np.minimum(s_new, hi, out=s_new)
+            np.maximum(lo, s_new, out=lo)  # lo is np.where's new array, no one else's
+            # done: (s_new - s <= 4e-16 s_new) & (f <= 1e-15) | (hi - lo <= 4e-16 hi)
+            done = np.subtract(s_new, s_, out=df) <= np.multiply(s_new, rel, out=g1)
+            done &= f <= f_tol
+            done |= np.subtract(hi, lo, out=df) <= np.multiply(hi, rel, out=g1)
             s[act] = s_new
-            if done.any():
-                keep = ~done
+            if np.count_nonzero(done):
+                keep = np.logical_not(done, out=done).nonzero()[0]
                 act, lo, hi, s_ = act[keep], lo[keep], hi[keep], s_new[keep]
                 ax, by, dd = ax[keep], by[keep], dd[keep]
+                k = len(act)
             else:
                 s_ = s_new
         qx = A * A * X / (s + D)
         qy = np.where(Y > 0, B * B * Y / s, 0.0)
-        sqx = np.where(D > 0, A * AX / D, 0.0)
-        sqy = B * np.sqrt(np.clip(1.0 - (sqx / A) ** 2, 0.0, None))
-    qx = np.where(special, sqx, qx)
-    qy = np.where(special, sqy, qy)
+        if special.any():
+            sqx = np.where(D > 0, A * AX / D, 0.0)
+            sqy = B * np.sqrt(np.clip(1.0 - (sqx / A) ** 2, 0.0, None))
+            qx = np.where(special, sqx, qx)
+            qy = np.where(special, sqy, qy)
     # On the major axis beyond the special region the closest point is the vertex (A, 0).
-    qx = np.where(on_axis & ~special, A, qx)
-    qx, qy = np.where(swap, qy, qx), np.where(swap, qx, qy)
-    return qx.reshape(shape) * sx, qy.reshape(shape) * sy
+    if on_axis.any():
+        qx = np.where(on_axis & ~special, A, qx)
+    if swapped:
+        qx, qy = np.where(swap, qy, qx), np.where(swap, qx, qy)
+    return (qx * np.where(x < 0, -1.0, 1.0)).reshape(shape), (qy * np.where(y < 0, -1.0, 1.0)).reshape(shape)
 
 
 def closest_boundary_points(points, ellipses: Ellipses) -> np.ndarray:
@@ -415,12 +503,19 @@ def nearest_cover_distances(queries, chunk: int = 100_000) -> list[tuple[np.ndar
     a = np.concatenate([pt[4] for pt in parts])
     b = np.concatenate([pt[5] for pt in parts])
     qx, qy = _closest_local(loc[:, 0], loc[:, 1], a, b)
-    out, k = [], 0
-    for (m, rows, cols, loc_i, a_i, b_i), prep in zip(parts, preps):
-        sl = slice(k, k + len(rows))
-        out.append(_nearest_of(m, rows, cols, loc_i, a_i, b_i, qx[sl], qy[sl], prep.row_major_n))
-        k += len(rows)
-    return out
+    d = _signed_of(loc, a, b, qx, qy)  # every pair's, element by element as query by query
+    ms = [pt[0] for pt in parts]
+    ns = [prep.row_major_n for prep in preps]
+    cuts = np.cumsum([0] + [len(pt[1]) for pt in parts])
+    if (all(n and m * n <= 1_000_000 and len(pt[1]) for m, n, pt in zip(ms, ns, parts))
+            and sum(ms) * max(ns) <= 1_000_000 and np.isfinite(d).all()):
+        # every query takes the dense table: one table with the queries' rows one after the
+        # other (a row holds its own query's pairs only, so its argmin is the same pair)
+        starts = np.cumsum([0] + ms)
+        rows = np.concatenate([pt[1] + s for pt, s in zip(parts, starts)])
+        best, which = _nearest_pick(sum(ms), rows, np.concatenate([pt[2] for pt in parts]), d, max(ns))
+        return [(best[s:e], which[s:e]) for s, e in pairwise(starts)]
+    return [_nearest_pick(m, pt[1], pt[2], d[lo:hi], n) for m, n, pt, (lo, hi) in zip(ms, ns, parts, pairwise(cuts))]
 
 
 class _NearestPrep:
@@ -431,23 +526,13 @@ class _NearestPrep:
         n = len(ellipses)
         self.ellipses = ellipses
         self.n = n
-        self.amax = ellipses.semi_axes.max(axis=1)
-        self.amin = ellipses.semi_axes.min(axis=1)
         self.indexed = n > 64 and m > 64
-        # per ellipse, once: what each candidate pair reads (ellipses.take per call rebuilt them,
-        # cos and sin included, for every pair)
-        self.cx, self.cy = ellipses.centers[:, 0], ellipses.centers[:, 1]
-        self.cos, self.sin = ellipses.cos, ellipses.sin
-        self.a, self.b = ellipses.semi_axes[:, 0], ellipses.semi_axes[:, 1]
+        # per ellipse, once for the ellipse set: what each candidate pair reads
+        parts = ellipses._parts
+        self.amax, self.amin = parts.amax, parts.amin
+        self.cx, self.cy, self.cos, self.sin, self.a, self.b = parts.cx, parts.cy, parts.cos, parts.sin, parts.a, parts.b
         if self.indexed:
-            from scipy.spatial import cKDTree
-
-            self.tree = cKDTree(ellipses.centers)
-            # Ellipses much larger than the typical one would inflate every search radius; they
-            # are paired with every point instead.
-            big = self.amax > 4.0 * np.median(self.amax)
-            self.big_idx = np.flatnonzero(big)
-            self.small_amax = float(self.amax[~big].max()) if (~big).any() else 0.0
+            self.tree, self.big_idx, self.small_amax = parts.centre_tree()
 
     @property
     def row_major_n(self) -> int:
@@ -467,11 +552,20 @@ class _NearestPrep:
             # with the differences kept: they are the candidates' offsets below
             dx = pc[:, 0, None] - self.cx[None, :]
             dy = pc[:, 1, None] - self.cy[None, :]
-            dc = np.sqrt(dx * dx + dy * dy)
+            dc = dx * dx
+            dc += dy * dy
+            np.sqrt(dc, out=dc)
             lower = dc - amax[None, :]
-            upper = np.min(dc - amin[None, :], axis=1)
-            cand_rows, cand_cols = np.nonzero(lower <= upper[:, None] + 1e-12 * (dc + amax[None, :]))
-            ox, oy = dx[cand_rows, cand_cols], dy[cand_rows, cand_cols]
+            # (the minimum over each row, taken down the columns of the transposed table: a
+            # reduction along a short last axis costs several times as much)
+            upper = np.ascontiguousarray((dc - amin[None, :]).T).min(axis=0)
+            pad = dc + amax[None, :]
+            pad *= 1e-12
+            pad += upper[:, None]
+            # by flat index: the same pairs in the same order as np.nonzero's rows and columns
+            flat = (lower <= pad).ravel().nonzero()[0]
+            cand_rows, cand_cols = np.divmod(flat, self.n)
+            ox, oy = dx.take(flat), dy.take(flat)
         else:
             tree, n, big_idx = self.tree, self.n, self.big_idx
             # Upper bound from the few nearest centres, then every ellipse whose lower bound
@@ -509,12 +603,22 @@ def _nearest_of(m: int, cand_rows, cand_cols, loc, a, b, qx, qy, n: int = 0) -> 
     ``n`` (the number of ellipses) when the pairs are in row-major order (each point's
     ellipses in increasing index): then a dense (m, n) table's argmin picks the same pair as
     the stable sort by (point, distance), the first of equal distances."""
+    return _nearest_pick(m, cand_rows, cand_cols, _signed_of(loc, a, b, qx, qy), n)
+
+
+def _signed_of(loc, a, b, qx, qy) -> np.ndarray:
+    """The signed distance of each candidate pair (negative inside): local point to its
+    closest boundary point (qx, qy)."""
     d = np.hypot(loc[:, 0] - qx, loc[:, 1] - qy)
-    d = np.where((loc[:, 0] / a) ** 2 + (loc[:, 1] / b) ** 2 < 1.0, -d, d)
+    return np.where((loc[:, 0] / a) ** 2 + (loc[:, 1] / b) ** 2 < 1.0, -d, d)
+
+
+def _nearest_pick(m: int, cand_rows, cand_cols, d, n: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_nearest_of` from the pairs' signed distances ``d``."""
     if n and m * n <= 1_000_000 and len(d) and np.isfinite(d).all():
         table = np.full((m, n), np.inf)
         table[cand_rows, cand_cols] = d
-        blk_idx = np.argmin(table, axis=1)
+        blk_idx = table.argmin(axis=1)
         blk = table[np.arange(m), blk_idx]
         has = np.zeros(m, dtype=bool)
         has[cand_rows] = True
@@ -589,6 +693,21 @@ def _segment_entry_pairs(p0, p1, ell: Ellipses, tol: float | None) -> np.ndarray
     return np.where(t_out > t_in, t_in, np.nan)
 
 
+def _segment_entry_of(p0, p1, ellipses: Ellipses, index, tol: float | None) -> np.ndarray:
+    """:func:`_segment_entry_pairs` of the segments against ``ellipses.take(index)``, reading
+    the per-ellipse arrays at ``index`` (the same values, element by element) instead of
+    building the taken ellipses; both ends mapped in one pass."""
+    parts = ellipses._parts
+    c, s = parts.cos[index], parts.sin[index]
+    k = len(p0)
+    d = np.concatenate([p0, p1]) - np.concatenate([ellipses.centers[index]] * 2)  # _local_pairs
+    c2, s2 = np.concatenate([c, c]), np.concatenate([s, s])
+    u = np.stack([d[:, 0] * c2 + d[:, 1] * s2, -d[:, 0] * s2 + d[:, 1] * c2], axis=1)
+    u /= np.concatenate([ellipses.semi_axes[index]] * 2)
+    t_in, t_out = _entry_params(u[:k], u[k:], _shrink(ellipses, tol)[index])
+    return np.where(t_out > t_in, t_in, np.nan)
+
+
 @dataclass(frozen=True)
 class Collision:
     """Where a polyline first enters a cover: segment index, parameter, point and cover index."""
@@ -603,8 +722,7 @@ def _candidate_pairs(p0: np.ndarray, p1: np.ndarray, ellipses: Ellipses):
     """(segment, ellipse) pairs whose bounding boxes overlap, through shapely's STRtree."""
     import shapely
 
-    boxes = ellipses.bounding_boxes()
-    tree = shapely.STRtree(shapely.box(boxes[:, 0], boxes[:, 1], boxes[:, 2], boxes[:, 3]))
+    tree = ellipses._parts.box_tree()
     lo = np.minimum(p0, p1)
     hi = np.maximum(p0, p1)
     seg_boxes = shapely.box(lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
@@ -618,7 +736,7 @@ def first_collision(path, ellipses: Ellipses, tol: float | None = None) -> Colli
     A path of a single point collides when that point is inside. Uses a bounding-box
     index to pair segments with nearby ellipses only, then the exact segment test.
     """
-    p = _points(path)
+    p = np.ascontiguousarray(_points(path))  # (a heading column would make every step strided)
     if len(ellipses) == 0 or len(p) == 0:
         return None
     if len(p) == 1:
@@ -631,18 +749,18 @@ def first_collision(path, ellipses: Ellipses, tol: float | None = None) -> Colli
     if len(p0) * len(ellipses) <= 4096:
         # every pair whose boxes overlap: a segment outside an ellipse's box cannot enter it (the
         # boxes are padded far beyond rounding, so the exact test below decides every close call)
-        boxes = ellipses.bounding_boxes()
-        half = 0.5 * (boxes[:, 2:] - boxes[:, :2])
-        pad = 1e-9 * half.max(axis=1) + 1e-12 * np.abs(boxes).max(axis=1)
+        bx0, by0, bx1, by1 = ellipses._parts.padded_boxes
         lo, hi = np.minimum(p0, p1), np.maximum(p0, p1)
-        near = ((lo[:, None, 0] <= boxes[None, :, 2] + pad) & (hi[:, None, 0] >= boxes[None, :, 0] - pad)
-                & (lo[:, None, 1] <= boxes[None, :, 3] + pad) & (hi[:, None, 1] >= boxes[None, :, 1] - pad))
+        near = lo[:, None, 0] <= bx1[None, :]
+        near &= hi[:, None, 0] >= bx0[None, :]
+        near &= lo[:, None, 1] <= by1[None, :]
+        near &= hi[:, None, 1] >= by0[None, :]
         seg_idx, ell_idx = np.nonzero(near)
     else:
         seg_idx, ell_idx = _candidate_pairs(p0, p1, ellipses)
     if len(seg_idx) == 0:
         return None
-    t = _segment_entry_pairs(p0[seg_idx], p1[seg_idx], ellipses.take(ell_idx), tol)
+    t = _segment_entry_of(p0[seg_idx], p1[seg_idx], ellipses, ell_idx, tol)
     hit = ~np.isnan(t)
     if not hit.any():
         return None
@@ -764,10 +882,17 @@ def resample(path, spacing: float) -> tuple[np.ndarray, np.ndarray]:
     weight of each point (trapezoid rule), for arc-length-weighted means."""
     if not spacing > 0:
         raise ValueError(f"spacing must be a positive distance, got {spacing!r}")
-    p = _points(path)
+    return _resample(_points(path), spacing)[:2]
+
+
+def _resample(p: np.ndarray, spacing: float, seg: np.ndarray | None = None):
+    """:func:`resample` of the positions ``p`` (N, 2), given their segment lengths ``seg``
+    (``np.hypot(*np.diff(p, axis=0).T)``; computed when None): the points, their weights and
+    the lengths between consecutive points."""
     if len(p) < 2:
-        return p.copy(), np.ones(len(p))
-    seg = np.hypot(*np.diff(p, axis=0).T)
+        return p.copy(), np.ones(len(p)), np.zeros(0)
+    if seg is None:
+        seg = np.hypot(*np.diff(p, axis=0).T)
     counts = np.maximum(1, np.ceil(seg / spacing).astype(int))
     # segment i gives p[i] + (j / k_i)(p[i+1] - p[i]), j = 0..k_i - 1: all segments at once (the
     # same operations, element by element, as one segment at a time; the harness judges every
@@ -775,12 +900,17 @@ def resample(path, spacing: float) -> tuple[np.ndarray, np.ndarray]:
     seg_of = np.repeat(np.arange(len(counts)), counts)
     j = np.arange(len(seg_of)) - np.repeat(np.cumsum(counts) - counts, counts)
     t = (j / counts[seg_of])[:, None]
-    pts = np.concatenate([p[seg_of] + t * (p[seg_of + 1] - p[seg_of]), p[-1:]])
+    start = p[seg_of]
+    pts = np.empty((len(seg_of) + 1, 2))
+    np.multiply(t, p[seg_of + 1] - start, out=pts[:-1])
+    pts[:-1] += start  # start + t (end - start), into place
+    pts[-1] = p[-1]
     ds = np.hypot(*np.diff(pts, axis=0).T)
+    half = ds / 2
     w = np.zeros(len(pts))
-    w[:-1] += ds / 2
-    w[1:] += ds / 2
-    return pts, w
+    w[:-1] += half
+    w[1:] += half
+    return pts, w, ds
 
 
 def wrap_angle(a):
