@@ -47,6 +47,8 @@ Two searches over that graph (parameter ``search``):
   node set, and its arcs, are those of the full graph when it is opened. Segment tests go to the
   exact test (``_pair_enters``) only for the covers whose bounding circle the segment meets.
   Memory is O(what the search touched), and the deadline is checked between bounded steps.
+  With ``taut`` the search runs over states (node, sense) and drops the turns no shortest path
+  takes (a wrong-way arc or tangent at a cover: ``_taut_astar``); same graph, same answer.
 * ``auto`` (the default): ``lazy_astar`` from ``AUTO_LAZY_FROM`` covers, ``full_graph`` below.
 
 Both give the same answer to 1e-9 (tests/test_optimal.py compares them on every bundled world,
@@ -345,6 +347,16 @@ def _boundary_points(e: Ellipses, phi: np.ndarray) -> np.ndarray:
     return np.stack([e.centers[:, 0] + lx * c - ly * s, e.centers[:, 1] + lx * s + ly * c], axis=1)
 
 
+def _unit_tangents(e: Ellipses, phi: np.ndarray) -> np.ndarray:
+    """The unit counter-clockwise tangent of each ellipse's boundary at anomaly ``phi`` (the
+    direction in which the anomaly, and so the boundary point, advances)."""
+    a, b = e.semi_axes[:, 0], e.semi_axes[:, 1]
+    lx, ly = -a * np.sin(phi), b * np.cos(phi)
+    c, s = e.cos, e.sin
+    t = np.stack([lx * c - ly * s, lx * s + ly * c], axis=1)
+    return t / np.hypot(t[:, 0], t[:, 1])[:, None]
+
+
 def _arcs(world: World, P, C, F, tol, check=None):
     """Boundary arcs between consecutive nodes of each cover that stay free and in the box.
 
@@ -525,6 +537,9 @@ class OptimalPlanner:
         # covers, where it wins (below, the one vectorised pass of the full graph is faster: on the
         # standard suite's 69-cover mazes 0.19 s against 0.47 s, on model4 11 against 15 ms).
         "search": "auto",
+        # The lazy search prunes the turns no shortest path takes (a wrong-way arc or tangent at a
+        # cover, _taut_astar); the same answer either way. search=full_graph ignores it.
+        "taut": False,
         # search=full_graph refuses worlds with more pairs of covers than this (status error): its
         # graph holds up to 4 bitangents per pair, about 0.5 kB per pair at its peak.
         "max_pairs": 500_000,
@@ -534,7 +549,7 @@ class OptimalPlanner:
     ranges: ClassVar[Mapping[str, Any]] = {"arc_tolerance": (1e-12, 0.1), "bitangent_samples": (4, 4096),
                                            "bound_slack": (0.0, MAX_BOUND_SLACK),
                                            "clearance_tol": (0.0, None), "dense_limit": (1, 10**6),
-                                           "search": SEARCHES}
+                                           "search": SEARCHES, "taut": (False, True)}
 
     def __init__(self, **params: Any) -> None:
         self.params = {**self.defaults, **params}
@@ -542,6 +557,8 @@ class OptimalPlanner:
             v = self.params[key]
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (lo <= v <= hi):
                 raise ParamError(f"optimal.{key}: expected a number in [{lo:g}, {hi:g}], got {v!r}")
+        if not isinstance(self.params["taut"], bool):
+            raise ParamError(f"optimal.taut: expected true or false, got {self.params['taut']!r}")
         if self.params["search"] not in SEARCHES:
             raise ParamError(f"optimal.search: expected one of {', '.join(SEARCHES)}, "
                              f"got {self.params['search']!r}")
@@ -600,7 +617,7 @@ class OptimalPlanner:
             try:
                 graph, d_goal, d_disk, seq, lookup, stats = lazy_shortest_path(
                     world, int(p["bitangent_samples"]), tol, int(p["dense_limit"]), check,
-                    float(p["bound_slack"]))
+                    float(p["bound_slack"]), p["taut"])
             except OutOfBudget as stop:
                 return PlanResult(start[None, :].copy(), "timeout", time.perf_counter() - t0,
                                   {"optimal_length": None, "stage": stop.stage},
@@ -1358,7 +1375,7 @@ class _LazyGraph:
     Nodes and edges are appended to lists; ``adj[u]`` holds (v, weight, edge id, reversed)."""
 
     def __init__(self, world: World, samples: int, tol: float, dense_limit: int, check=None,
-                 bound: float = math.inf, shared: tuple | None = None):
+                 bound: float = math.inf, shared: tuple | None = None, taut: bool = False):
         self.world, self.samples, self.tol = world, samples, tol
         self.goal = np.asarray(world.goal, dtype=float)
         self.goal_radius = float(world.goal_radius)
@@ -1398,15 +1415,40 @@ class _LazyGraph:
         self.opened = np.zeros(n, dtype=bool)
         self.n_open = 0
         self.n_edges = 0
+        # The taut search's data (see _taut_astar): per node its position and the unit
+        # counter-clockwise tangent T of its cover's boundary there (zero where a node's segments
+        # need not be tangent: point nodes and corners); per edge the sense in which it leaves u and
+        # arrives at v when run forwards (+1 along T, -1 against it, 0 when unknown: not pruned).
+        self.taut = taut
+        if taut:
+            self.pos_arr = np.zeros((64, 2))
+            self.tan_arr = np.zeros((64, 2))
+            self.sense_u: list[int] = []
+            self.sense_v: list[int] = []
+            # a segment or arc this short (or a segment this far from tangent) gives no sense
+            self.sense_tol = max(tol, 1e-9 * world.scale)
 
     # -- building blocks
-    def add_nodes(self, pts: np.ndarray, cover, phi) -> np.ndarray:
+    def add_nodes(self, pts: np.ndarray, cover, phi, tangent: bool = True) -> np.ndarray:
+        """New nodes at ``pts`` on ``cover`` (-1: a point node) at anomalies ``phi``; ``tangent``
+        False for nodes whose segments are not tangent to their cover there (the corners)."""
         pts = np.asarray(pts, dtype=float).reshape(-1, 2)
         cover = np.broadcast_to(np.asarray(cover, dtype=int), (len(pts),))
         phi = np.mod(np.broadcast_to(np.asarray(phi, dtype=float), (len(pts),)), 2.0 * np.pi)
         first, k = self.n_nodes, len(pts)
         self.n_nodes += k
         self.pos_chunks.append(pts)
+        if self.taut:
+            if self.n_nodes > len(self.pos_arr):
+                cap = max(2 * len(self.pos_arr), self.n_nodes)
+                self.pos_arr = np.resize(self.pos_arr, (cap, 2))
+                self.tan_arr = np.resize(self.tan_arr, (cap, 2))
+            self.pos_arr[first:first + k] = pts
+            tan = np.zeros((k, 2))
+            on = np.nonzero(cover >= 0)[0] if tangent else np.zeros(0, dtype=int)
+            if len(on):
+                tan[on] = _unit_tangents(self.covers.take(cover[on]), phi[on])
+            self.tan_arr[first:first + k] = tan
         self.h.extend(self._hd(pts).tolist())
         self.cov.extend(cover.tolist())
         self.phi.extend(phi.tolist())
@@ -1425,10 +1467,39 @@ class _LazyGraph:
         self.n_edges += k
         for lst, col in zip(self.edges, cols):
             lst.append(np.asarray(col))
+        if self.taut:
+            su, sv = self._senses(u, v, w, kind)
+            self.sense_u.extend(su.tolist())
+            self.sense_v.extend(sv.tolist())
         for e, (a, b, ww) in enumerate(zip(u.tolist(), v.tolist(), w.tolist()), start=first):
             self.adj[a].append((b, ww, e, False))
             if both:
                 self.adj[b].append((a, ww, e, True))
+
+    def _senses(self, u: np.ndarray, v: np.ndarray, w: np.ndarray, kind: int) -> tuple[np.ndarray, np.ndarray]:
+        """The sense (+1, -1, or 0: unknown) in which each edge u -> v leaves u and arrives at v.
+
+        A segment's sense at an end is the sign of its direction's component along T there, kept
+        only when that component is clearly the segment's whole length (a tangent segment; not a
+        degenerate one shorter than ``sense_tol``, nor one that meets the node at an angle). An arc
+        runs counter-clockwise from u to v (its anomaly grows), so +1 at both ends unless it is
+        shorter than ``sense_tol`` (coincident nodes, whose order is rounding). A SINK edge and any
+        end at a point node or a corner: 0."""
+        tu, tv = self.tan_arr[u], self.tan_arr[v]
+        has_u, has_v = tu.any(axis=1), tv.any(axis=1)
+        if kind == ARC:
+            long = w > self.sense_tol
+            return (has_u & long).astype(int), (has_v & long).astype(int)
+        if kind != SEGMENT:
+            return np.zeros(len(u), dtype=int), np.zeros(len(u), dtype=int)
+        d = self.pos_arr[v] - self.pos_arr[u]
+        length = np.hypot(d[:, 0], d[:, 1])
+        floor = np.maximum(self.sense_tol, 0.5 * length)
+        out = []
+        for t in (tu, tv):
+            along = d[:, 0] * t[:, 0] + d[:, 1] * t[:, 1]
+            out.append(np.where(np.abs(along) > floor, np.sign(along), 0.0).astype(int))
+        return out[0], out[1]
 
     def _hd(self, p: np.ndarray) -> np.ndarray:
         """The straight distance from each point to the goal disk (A*'s heuristic)."""
@@ -1536,7 +1607,7 @@ class _LazyGraph:
 
 
 def lazy_shortest_path(world: World, samples: int = 32, tol: float | None = None, dense_limit: int = 40,
-                       check=None, bound_slack: float = 0.0):
+                       check=None, bound_slack: float = 0.0, taut: bool = False):
     """A* from the start to the goal disk over the tangent graph, generated as it is explored.
 
     The heuristic is the Euclidean distance to the goal disk (consistent: every edge is at least as
@@ -1555,6 +1626,10 @@ def lazy_shortest_path(world: World, samples: int = 32, tol: float | None = None
     has found the optimum of the whole graph (anything left out is longer); otherwise the next
     round's bound is four times the slack, until a slack over MAX_BOUND_SLACK, then a round without a
     bound. 0: one round without a bound. The tangents of pairs are computed once for all rounds.
+
+    ``taut``: the search prunes the turns no shortest path takes (:func:`_taut_astar`): same graph,
+    same answer, fewer states. The statistics count the states settled (``settled``; nodes when not
+    taut), the edges relaxed and, when taut, the wrong-way turns pruned, summed over the rounds.
     """
     if tol is None:
         tol = OptimalPlanner.defaults["clearance_tol"] * world.scale
@@ -1563,7 +1638,7 @@ def lazy_shortest_path(world: World, samples: int = 32, tol: float | None = None
     r = float(world.goal_radius)
     straight = max(math.dist(s, g) - r, 0.0)
     shared = None
-    total = {"covers_opened": 0, "cover_openings": 0, "settled": 0}
+    total = {"covers_opened": 0, "cover_openings": 0, "settled": 0, "edges_relaxed": 0, "turns_pruned": 0}
     ever = np.zeros(len(world.covers), dtype=bool)  # covers opened in any round
     slack = float(bound_slack)
     rounds = 0
@@ -1571,10 +1646,11 @@ def lazy_shortest_path(world: World, samples: int = 32, tol: float | None = None
         bound = straight * (1.0 + slack) if 0.0 < slack <= MAX_BOUND_SLACK and straight > 0 else math.inf
         rounds += 1
         graph, d_goal, d_disk, seq, lookup, stats, shared = _lazy_round(world, samples, tol, dense_limit,
-                                                                         check, bound, shared)
+                                                                         check, bound, shared, taut)
         ever |= stats.pop("opened")
         total["cover_openings"] += stats["covers_opened"]
-        total["settled"] += stats["settled"]
+        for key in ("settled", "edges_relaxed", "turns_pruned"):
+            total[key] += stats[key]
         # (the loader keeps the goal point out of every cover; a goal point the disk's paths cannot
         # reach, in a pocket of covers, takes the rounds up to the unbounded one)
         if not math.isfinite(bound) or (d_disk <= bound and d_goal <= bound):
@@ -1583,19 +1659,20 @@ def lazy_shortest_path(world: World, samples: int = 32, tol: float | None = None
     total["covers_opened"] = int(ever.sum())
     total["bound_rounds"] = rounds
     total["bound"] = bound if math.isfinite(bound) else None
+    total["taut"] = bool(taut)
     return graph, d_goal, d_disk, seq, lookup, total
 
 
-def _lazy_round(world: World, samples: int, tol: float, dense_limit: int, check, bound: float, shared):
-    """One round of :func:`lazy_shortest_path` with length bound ``bound`` (inf: none)."""
-    import heapq
-
+def _lazy_round(world: World, samples: int, tol: float, dense_limit: int, check, bound: float, shared,
+                taut: bool = False):
+    """One round of :func:`lazy_shortest_path` with length bound ``bound`` (inf: none): the graph's
+    point part, then the search (:func:`_astar`, or :func:`_taut_astar` when ``taut``)."""
     covers = world.covers
     n = len(covers)
     s = np.asarray(world.start[:2], dtype=float)
     g = np.asarray(world.goal, dtype=float)
     r = float(world.goal_radius)
-    G = _LazyGraph(world, samples, tol, dense_limit, check, bound, shared)
+    G = _LazyGraph(world, samples, tol, dense_limit, check, bound, shared, taut)
     G.sight.check = G.seg.check = check
     G.add_nodes(np.stack([s, g, g]), -1, 0.0)  # start, goal, disk (virtual)
     sinks: list[np.ndarray] = []
@@ -1667,13 +1744,22 @@ def _lazy_round(world: World, samples: int, tol: float, dense_limit: int, check,
         if corner_pts:
             cp, cc, cf = (np.concatenate(x) for x in (corner_pts, corner_cov, corner_phi))
             free = geometry.in_bounds(cp, world.bounds, tol=tol) & ~geometry.any_inside(cp, covers, tol=tol)
-            ci = G.add_nodes(cp[free], cc[free], cf[free])
+            ci = G.add_nodes(cp[free], cc[free], cf[free], tangent=False)
             segments(0, s, cp[free], ci)
             for c, x in zip(ci.tolist(), cp[free]):
                 G.tangents_from_point(c, x)
             sinks.append(ci)
     sink = np.concatenate(sinks) if sinks else np.zeros(0, dtype=int)
     G.add_edges(sink, np.full(len(sink), 2), np.zeros(len(sink)), SINK, both=False)
+    d_goal, d_disk, seq, lookup, stats = (_taut_astar if taut else _astar)(G, check)
+    stats.update(covers_opened=G.n_open, opened=G.opened)
+    return G.graph(), d_goal, d_disk, seq, lookup, stats, (G.sight, G.seg)
+
+
+def _astar(G: _LazyGraph, check):
+    """A* over the lazy graph's nodes, opening covers as it settles their first node: (distance to
+    the goal point, to the disk, node sequence or None, edge lookup, statistics)."""
+    import heapq
 
     h = G.h.__getitem__  # the straight distance to the goal disk, computed as each node is added
 
@@ -1683,7 +1769,7 @@ def _lazy_round(world: World, samples: int, tol: float, dense_limit: int, check,
     heap = [(h(0), 0.0, 0)]
     keep = G.keep_below  # a node whose path plus straight line to the disk exceeds the bound is not queued
     d_goal = d_disk = math.inf
-    pops = 0
+    pops = relaxed = 0
     while heap:
         _, du, u = heapq.heappop(heap)
         if u in done:
@@ -1704,16 +1790,16 @@ def _lazy_round(world: World, samples: int, tol: float, dense_limit: int, check,
         c = G.cov[u]
         if c >= 0 and not G.opened[c]:
             G.open(c)
+        relaxed += len(G.adj[u])
         for v, w, e, rev in G.adj[u]:
             nd = du + w
             if nd < dist.get(v, math.inf) and nd + h(v) <= keep:
                 dist[v] = nd
                 pred[v] = (u, e, rev)
                 heapq.heappush(heap, (nd + h(v), nd, v))
-    graph = G.graph()
-    stats = {"covers_opened": G.n_open, "settled": pops, "opened": G.opened}
+    stats = {"settled": pops, "edges_relaxed": relaxed, "turns_pruned": 0}
     if not math.isfinite(d_disk):
-        return graph, d_goal, d_disk, None, {}, stats, (G.sight, G.seg)
+        return d_goal, d_disk, None, {}, stats
     seq, lookup = [], {}
     u = 2
     while u != 0:
@@ -1722,4 +1808,100 @@ def _lazy_round(world: World, samples: int, tol: float, dense_limit: int, check,
             lookup[(a, u)] = (e, rev)
         seq.append(a)
         u = a
-    return graph, d_goal, d_disk, seq[::-1], lookup, stats, (G.sight, G.seg)
+    return d_goal, d_disk, seq[::-1], lookup, stats
+
+
+def _taut_astar(G: _LazyGraph, check):
+    """:func:`_astar` over states (node, sense) that drops the turns no shortest path takes.
+
+    A shortest path wraps a convex cover in one sense: the segment that arrives on it, the arc
+    along it and the segment that leaves it all run along the boundary's tangent T in that sense
+    (+1 counter-clockwise, -1 clockwise); turning back at a node is never shorter. So a node on a
+    cover is searched as up to two states, the sense the path arrived in, and from state (p, s)
+    an arc runs only in sense s (arriving at (q, s)) and a segment leaves only if its direction
+    at p is s T(p). A state of sense 0 is unrestricted: the point nodes (start, goal, disk,
+    radial entries), the corners where a cover's boundary crosses the goal circle (their
+    segments are not tangent there, and arcs may reach them either way: nothing is pruned at a
+    corner), and a cover node reached by an edge whose sense is unknown (_LazyGraph._senses:
+    degenerate, too short or not tangent); an edge of unknown sense may leave any state. The goal
+    tangents are ordinary cover nodes: their segments to the goal and to the circle lie on the
+    tangent line. The graph and the opening of covers (at the first state settled on a cover) are
+    those of :func:`_astar`, and a taut shortest path is in the graph, so the answer is the same."""
+    import heapq
+
+    h = G.h.__getitem__
+    adj, cov, opened = G.adj, G.cov, G.opened
+    sense_u, sense_v = G.sense_u, G.sense_v
+    # state key 3 node + sense + 1
+    dist: dict[int, float] = {1: 0.0}
+    pred: dict[int, tuple[int, int, bool]] = {}
+    done: set[int] = set()
+    heap = [(h(0), 0.0, 1)]
+    keep = G.keep_below
+    d_goal = d_disk = math.inf
+    pops = relaxed = pruned = 0
+    goal_key, disk_key = 4, 7  # sense 0 only
+    while heap:
+        _, du, k = heapq.heappop(heap)
+        if k in done:
+            continue
+        done.add(k)
+        pops += 1
+        if check is not None:
+            check("search")
+        if k == disk_key:
+            d_disk = du
+            if goal_key in done:
+                break
+            continue
+        if k == goal_key:
+            d_goal = du
+            if disk_key in done:
+                break
+        u, sense = divmod(k, 3)
+        sense -= 1
+        c = cov[u]
+        if c >= 0 and not opened[c]:
+            G.open(c)
+        for v, w, e, rev in adj[u]:
+            if rev:
+                leave, arrive = -sense_v[e], -sense_u[e]
+            else:
+                leave, arrive = sense_u[e], sense_v[e]
+            if sense and leave and leave != sense:
+                pruned += 1
+                continue
+            relaxed += 1
+            nd = du + w
+            kv = 3 * v + arrive + 1
+            if nd < dist.get(kv, math.inf) and nd + h(v) <= keep:
+                dist[kv] = nd
+                pred[kv] = (k, e, rev)
+                heapq.heappush(heap, (nd + h(v), nd, kv))
+    stats = {"settled": pops, "edges_relaxed": relaxed, "turns_pruned": pruned}
+    if not math.isfinite(d_disk):
+        return d_goal, d_disk, None, {}, stats
+    # the states back from the disk, as nodes and the edges into them
+    chain = []
+    k = disk_key
+    while k != 1:
+        a, e, rev = pred[k]
+        chain.append((k // 3, e, rev))
+        k = a
+    chain.append((0, -1, False))
+    chain.reverse()
+    # A node met twice (in two senses, joined by edges of unknown sense: a loop of length zero up
+    # to rounding) is met once: the loop is cut, so that the lookup is one edge per pair of nodes.
+    path: list[tuple[int, int, bool]] = []
+    at: dict[int, int] = {}
+    for node, e, rev in chain:
+        if node in at:
+            for dropped, _, _ in path[at[node] + 1:]:
+                del at[dropped]
+            del path[at[node] + 1:]
+            continue
+        at[node] = len(path)
+        path.append((node, e, rev))
+    seq = [node for node, _, _ in path[:-1]]  # without the disk
+    lookup = {(a, b): (e, rev) for (a, _, _), (b, e, rev) in itertools.pairwise(path[:-1])}
+    return d_goal, d_disk, seq, lookup, stats
