@@ -614,6 +614,137 @@ def test_lazy_search_opens_only_covers_it_reaches():
     assert lazy.trace["covers_opened"] <= 1
 
 
+# ---- the taut search (taut): states (node, sense) that drop the turns no shortest path takes
+
+
+def _taut_planner(taut: bool, **params) -> OptimalPlanner:
+    planner = OptimalPlanner(search="lazy_astar", taut=taut, **params)
+    planner.prove_unreachable = False
+    return planner
+
+
+def _same_taut_answer(world):
+    """taut=True gives taut=False's status, proof flag and lengths to 1e-9, and a drawn path the
+    judge accepts; the trace records the choice and its counts."""
+    off = _taut_planner(False).plan(world, seed=0, budget=60.0)
+    on = _taut_planner(True).plan(world, seed=0, budget=60.0)
+    assert (on.status, on.proved) == (off.status, off.proved), world.name
+    for key in ("optimal_length", "length_to_goal_point"):
+        a, b = off.trace[key], on.trace[key]
+        assert (a is None) == (b is None), (world.name, key, a, b)
+        if a is not None:
+            assert b == pytest.approx(a, rel=1e-9, abs=0.0), (world.name, key)
+    if on.status == "success":
+        assert judge(world, on)[0] == "success"
+        assert geometry.path_length(on.path) == pytest.approx(on.trace["optimal_length"], rel=1e-5)
+    if "settled" in off.trace:  # a search ran (not the start already in the disk)
+        assert off.trace["taut"] is False and on.trace["taut"] is True
+        assert off.trace["turns_pruned"] == 0
+    return off, on
+
+
+@pytest.mark.parametrize("path", _bundled(quick=True), ids=lambda p: str(p.relative_to(ROOT / "worlds")))
+def test_taut_equals_untaut_on_bundled_worlds(path):
+    _same_taut_answer(load_world(path))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", _bundled(quick=False), ids=lambda p: str(p.relative_to(ROOT / "worlds")))
+def test_taut_equals_untaut_on_every_bundled_world(path):
+    _same_taut_answer(load_world(path))
+
+
+@pytest.mark.parametrize("kind, seed", _generated([0, 1]))
+def test_taut_equals_untaut_on_generated_worlds(kind, seed):
+    _same_taut_answer(_generated_world(kind, seed))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind, seed", _generated([2, 3, 4]))
+def test_taut_equals_untaut_on_more_generated_worlds(kind, seed):
+    _same_taut_answer(_generated_world(kind, seed))
+
+
+def test_taut_equals_untaut_on_the_test_worlds():
+    """The random test worlds and the goal disks cut by covers (corners, where nothing is pruned)."""
+    entries = set()
+    for w in [random_world(s) for s in RANDOM_SEEDS] + [disk_world(s) for s in range(8)]:
+        _, on = _same_taut_answer(w)
+        entries.add(on.trace.get("disk_entry"))
+    assert "corner" in entries and "radial" in entries
+
+
+@pytest.mark.parametrize("n", [25, 300])
+def test_taut_equals_untaut_on_random_circles(n):
+    _same_taut_answer(parse_world(_random_circles(n)))
+
+
+def test_taut_search_prunes_the_wrong_way_turns_around_one_cover():
+    """One circle on the straight line. Arriving at its upper start tangent the path runs clockwise;
+    the untaut search also relaxes the arc counter-clockwise round to the lower start tangent and the
+    segment back to the start (2 wrong-way turns), the same at the lower start tangent (2), and at each
+    goal tangent, reached clockwise over the top (counter-clockwise under the bottom), the arc back (1):
+    6 turns pruned, 20 edges relaxed against 14, the same 9 nodes settled, the same length."""
+    w = parse_world(world_doc([ellipse(10, 6, 2, 2)]))
+    off = _taut_planner(False, bound_slack=0.0).plan(w, seed=0, budget=10.0)
+    on = _taut_planner(True, bound_slack=0.0).plan(w, seed=0, budget=10.0)
+    assert on.trace["optimal_length"] == pytest.approx(off.trace["optimal_length"], rel=1e-12)
+    assert (off.trace["settled"], off.trace["edges_relaxed"], off.trace["turns_pruned"]) == (9, 20, 0)
+    assert (on.trace["settled"], on.trace["edges_relaxed"], on.trace["turns_pruned"]) == (9, 14, 6)
+    assert_valid_path(w, on)
+
+
+@pytest.mark.parametrize("case", ["start_on_boundary", "start_on_a_common_tangent", "goal_circle_corners"])
+def test_taut_search_keeps_the_degenerate_turns(case, monkeypatch):
+    """Where a sense is not defined nothing is pruned: a start on a cover's boundary (its tangent
+    segments have length zero), a start on the common tangent of two circles (coincident tangent
+    points: an arc of length zero between them), and covers cutting into the goal disk (corners,
+    reached along arcs either way, and tangent points a hair from them). Each world has edges of
+    unknown sense at a cover node, and the answers are those of the untaut search and the whole
+    graph."""
+    import planners.optimal as optimal_mod
+
+    if case == "start_on_boundary":
+        doc = world_doc([ellipse(3, 6, 2, 1), ellipse(10, 6.3, 2, 2)], start=(1, 6))
+    elif case == "start_on_a_common_tangent":
+        doc = world_doc([ellipse(8, 6, 1, 1), ellipse(12, 6, 1, 1)], start=(1, 7), goal=(19, 4.5))
+    else:  # the covers of test_goal_disk_met_by_covers_entered_at_a_corner
+        doc = world_doc([ellipse(15.19, 6.12, 1.28, 0.64, 0.70), ellipse(16.52, 4.06, 1.54, 0.78, 2.71),
+                         ellipse(15.42, 8.39, 1.91, 1.30, 0.79)], goal=(16.0, 6.0), goal_radius=1.5)
+    w = parse_world(doc)
+    graphs = []
+    search = optimal_mod._taut_astar
+
+    def spy(G, check):
+        graphs.append(G)
+        return search(G, check)
+
+    monkeypatch.setattr(optimal_mod, "_taut_astar", spy)
+    _, on = _same_taut_answer(w)
+    full = _searched("full_graph").plan(w, seed=0, budget=10.0)
+    assert on.trace["optimal_length"] == pytest.approx(full.trace["optimal_length"], rel=1e-9, abs=0.0)
+    assert on.trace["turns_pruned"] > 0
+    assert_valid_path(w, on)
+    G = graphs[-1]
+    u, v = (np.concatenate(G.edges[k]) for k in (0, 1))
+    su, sv = np.array(G.sense_u), np.array(G.sense_v)
+    on_cover = G.tan_arr[:G.n_nodes].any(axis=1)
+    assert ((on_cover[u] & (su == 0)) | (on_cover[v] & (sv == 0))).any()
+    if case == "goal_circle_corners":
+        assert on.trace["disk_entry"] == "corner"
+
+
+def test_taut_is_a_boolean():
+    from bench.planner import ParamError
+
+    for bad in (1, "yes", None):
+        with pytest.raises(ParamError, match="optimal.taut"):
+            OptimalPlanner(taut=bad)
+    with pytest.raises(ParamError, match="optimal.taut"):
+        Registry(entry_points=False).create("optimal", None, {"taut": "maybe"})
+    assert Registry(entry_points=False).create("optimal", None, {"taut": "false"}).params["taut"] is False
+
+
 # ---- the length bound (bound_slack): rounds of the lazy search that leave out what only longer paths use
 
 
