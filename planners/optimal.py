@@ -347,15 +347,6 @@ def _boundary_points(e: Ellipses, phi: np.ndarray) -> np.ndarray:
     return np.stack([e.centers[:, 0] + lx * c - ly * s, e.centers[:, 1] + lx * s + ly * c], axis=1)
 
 
-def _unit_tangents(e: Ellipses, phi: np.ndarray) -> np.ndarray:
-    """The unit counter-clockwise tangent of each ellipse's boundary at anomaly ``phi`` (the
-    direction in which the anomaly, and so the boundary point, advances)."""
-    a, b = e.semi_axes[:, 0], e.semi_axes[:, 1]
-    lx, ly = -a * np.sin(phi), b * np.cos(phi)
-    c, s = e.cos, e.sin
-    t = np.stack([lx * c - ly * s, lx * s + ly * c], axis=1)
-    return t / np.hypot(t[:, 0], t[:, 1])[:, None]
-
 
 def _arcs(world: World, P, C, F, tol, check=None):
     """Boundary arcs between consecutive nodes of each cover that stay free and in the box.
@@ -1372,7 +1363,8 @@ class _SegmentTest:
 class _LazyGraph:
     """The tangent visibility graph, grown as the search opens covers (see the section comment).
 
-    Nodes and edges are appended to lists; ``adj[u]`` holds (v, weight, edge id, reversed)."""
+    Nodes and edges are appended to lists; ``adj[u]`` holds (v, weight, edge id, reversed) and, for
+    the taut search, the senses in which the edge leaves u and arrives at v (see ``_senses``)."""
 
     def __init__(self, world: World, samples: int, tol: float, dense_limit: int, check=None,
                  bound: float = math.inf, shared: tuple | None = None, taut: bool = False):
@@ -1425,6 +1417,9 @@ class _LazyGraph:
             self.tan_arr = np.zeros((64, 2))
             self.sense_u: list[int] = []
             self.sense_v: list[int] = []
+            # the covers' shape per index, for the tangents (Ellipses.take per batch cost more)
+            self.axes = self.covers.semi_axes
+            self.rot = np.stack([self.covers.cos, self.covers.sin], axis=1) if n else np.zeros((0, 2))
             # a segment or arc this short (or a segment this far from tangent) gives no sense
             self.sense_tol = max(tol, 1e-9 * world.scale)
 
@@ -1444,11 +1439,17 @@ class _LazyGraph:
                 self.pos_arr = np.resize(self.pos_arr, (cap, 2))
                 self.tan_arr = np.resize(self.tan_arr, (cap, 2))
             self.pos_arr[first:first + k] = pts
-            tan = np.zeros((k, 2))
-            on = np.nonzero(cover >= 0)[0] if tangent else np.zeros(0, dtype=int)
-            if len(on):
-                tan[on] = _unit_tangents(self.covers.take(cover[on]), phi[on])
-            self.tan_arr[first:first + k] = tan
+            tan = self.tan_arr[first:first + k]
+            tan[:] = 0.0
+            if tangent:
+                on = cover >= 0
+                if on.any():
+                    # d/dphi of the boundary point (a cos phi, b sin phi), rotated: the way the anomaly advances
+                    c, ph = cover[on], phi[on]
+                    lx, ly = -self.axes[c, 0] * np.sin(ph), self.axes[c, 1] * np.cos(ph)
+                    cs, sn = self.rot[c, 0], self.rot[c, 1]
+                    t = np.stack([lx * cs - ly * sn, lx * sn + ly * cs], axis=1)
+                    tan[on] = t / np.hypot(t[:, 0], t[:, 1])[:, None]
         self.h.extend(self._hd(pts).tolist())
         self.cov.extend(cover.tolist())
         self.phi.extend(phi.tolist())
@@ -1468,9 +1469,15 @@ class _LazyGraph:
         for lst, col in zip(self.edges, cols):
             lst.append(np.asarray(col))
         if self.taut:
-            su, sv = self._senses(u, v, w, kind)
-            self.sense_u.extend(su.tolist())
-            self.sense_v.extend(sv.tolist())
+            su, sv = (x.tolist() for x in self._senses(u, v, w, kind))
+            self.sense_u.extend(su)
+            self.sense_v.extend(sv)
+            # the taut search's entries also carry the senses in which they leave and arrive
+            for e, (a, b, ww, lu, lv) in enumerate(zip(u.tolist(), v.tolist(), w.tolist(), su, sv), start=first):
+                self.adj[a].append((b, ww, e, False, lu, lv))
+                if both:
+                    self.adj[b].append((a, ww, e, True, -lv, -lu))
+            return
         for e, (a, b, ww) in enumerate(zip(u.tolist(), v.tolist(), w.tolist()), start=first):
             self.adj[a].append((b, ww, e, False))
             if both:
@@ -1485,21 +1492,17 @@ class _LazyGraph:
         runs counter-clockwise from u to v (its anomaly grows), so +1 at both ends unless it is
         shorter than ``sense_tol`` (coincident nodes, whose order is rounding). A SINK edge and any
         end at a point node or a corner: 0."""
-        tu, tv = self.tan_arr[u], self.tan_arr[v]
-        has_u, has_v = tu.any(axis=1), tv.any(axis=1)
         if kind == ARC:
-            long = w > self.sense_tol
-            return (has_u & long).astype(int), (has_v & long).astype(int)
+            has = self.tan_arr[np.stack([u, v])].any(axis=2) & (w > self.sense_tol)  # (2, k)
+            return has[0].astype(int), has[1].astype(int)
         if kind != SEGMENT:
             return np.zeros(len(u), dtype=int), np.zeros(len(u), dtype=int)
         d = self.pos_arr[v] - self.pos_arr[u]
-        length = np.hypot(d[:, 0], d[:, 1])
-        floor = np.maximum(self.sense_tol, 0.5 * length)
-        out = []
-        for t in (tu, tv):
-            along = d[:, 0] * t[:, 0] + d[:, 1] * t[:, 1]
-            out.append(np.where(np.abs(along) > floor, np.sign(along), 0.0).astype(int))
-        return out[0], out[1]
+        floor = np.maximum(self.sense_tol, 0.5 * np.hypot(d[:, 0], d[:, 1]))
+        # (k, 2): the direction's component along T at u and at v
+        along = np.einsum("kj,kij->ki", d, self.tan_arr[np.stack([u, v], axis=1)])
+        sense = np.where(np.abs(along) > floor[:, None], np.sign(along), 0.0).astype(int)
+        return sense[:, 0], sense[:, 1]
 
     def _hd(self, p: np.ndarray) -> np.ndarray:
         """The straight distance from each point to the goal disk (A*'s heuristic)."""
@@ -1831,7 +1834,6 @@ def _taut_astar(G: _LazyGraph, check):
 
     h = G.h.__getitem__
     adj, cov, opened = G.adj, G.cov, G.opened
-    sense_u, sense_v = G.sense_u, G.sense_v
     # state key 3 node + sense + 1
     dist: dict[int, float] = {1: 0.0}
     pred: dict[int, tuple[int, int, bool]] = {}
@@ -1863,11 +1865,7 @@ def _taut_astar(G: _LazyGraph, check):
         c = cov[u]
         if c >= 0 and not opened[c]:
             G.open(c)
-        for v, w, e, rev in adj[u]:
-            if rev:
-                leave, arrive = -sense_v[e], -sense_u[e]
-            else:
-                leave, arrive = sense_u[e], sense_v[e]
+        for v, w, e, rev, leave, arrive in adj[u]:
             if sense and leave and leave != sense:
                 pruned += 1
                 continue
