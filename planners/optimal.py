@@ -529,7 +529,9 @@ class OptimalPlanner:
         # standard suite's 69-cover mazes 0.19 s against 0.47 s, on model4 11 against 15 ms).
         "search": "auto",
         # The lazy search prunes the turns no shortest path takes (a wrong-way arc or tangent at a
-        # cover, _taut_astar); the same answer either way. search=full_graph ignores it.
+        # cover, _taut_astar); the same answer either way. search=full_graph ignores it. Off: it
+        # relaxes a fifth to a half of the edges but opens about the same covers, which are the cost
+        # (CPU 0.93-1.18 of the untaut search's, geometric mean 1.03 on 14 worlds; README).
         "taut": False,
         # search=full_graph refuses worlds with more pairs of covers than this (status error): its
         # graph holds up to 4 bitangents per pair, about 0.5 kB per pair at its peak.
