@@ -347,7 +347,6 @@ def _boundary_points(e: Ellipses, phi: np.ndarray) -> np.ndarray:
     return np.stack([e.centers[:, 0] + lx * c - ly * s, e.centers[:, 1] + lx * s + ly * c], axis=1)
 
 
-
 def _arcs(world: World, P, C, F, tol, check=None):
     """Boundary arcs between consecutive nodes of each cover that stay free and in the box.
 
@@ -626,6 +625,7 @@ class OptimalPlanner:
             "nodes": graph.n_nodes, "edges": graph.n_edges,
             "goal_disk_free": bool(clearance >= r),
             "search": search,
+            "taut": False,  # whether the taut search ran (the lazy search's statistics say so)
             **stats,
         }
         if seq is None:
