@@ -734,6 +734,14 @@ def test_taut_search_keeps_the_degenerate_turns(case, monkeypatch):
         assert on.trace["disk_entry"] == "corner"
 
 
+def test_taut_search_keeps_its_budget():
+    """The taut search checks the deadline like the untaut one: a budget far below the plan's time
+    ends in timeout, in the lazy search (not in the proof, which is left out here)."""
+    res = _taut_planner(True).plan(parse_world(_random_circles(300)), seed=1, budget=0.05)
+    assert res.status == "timeout" and "lazy A* search" in res.message
+    assert res.trace["optimal_length"] is None
+
+
 def test_taut_is_a_boolean():
     from bench.planner import ParamError
 
