@@ -332,6 +332,12 @@ def _worker_main(conn, registry: Registry, preload: list[str]) -> None:
     # a worker forked from the client must not run the client's handler (`bench run` turns SIGTERM
     # into a KeyboardInterrupt): SIGTERM ends a worker, as it ends one forked from the template
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    # nor keep a fault handler the client enabled in code (pytest does): a template's worker has one
+    # only when the environment or -X asks for it, and the client relays the cause of a crash anyway
+    import faulthandler
+
+    if faulthandler.is_enabled() and not (os.environ.get("PYTHONFAULTHANDLER") or "faulthandler" in sys._xoptions):
+        faulthandler.disable()
     # its own process group, so a timeout kills the planner's own children too (the OMPL plugin's)
     try:
         os.setpgid(0, 0)

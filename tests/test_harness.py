@@ -517,7 +517,8 @@ class EnvironmentPlanner:
 
         return PlanResult(straight(world), "success", 0.0, trace={
             "mark": os.environ.get("NAVBENCH_TEST_MARK"), "pid": os.getpid(), "parent": os.getppid(),
-            "sigterm_default": signal.getsignal(signal.SIGTERM) == signal.SIG_DFL})
+            "sigterm_default": signal.getsignal(signal.SIGTERM) == signal.SIG_DFL,
+            "faulthandler": __import__("faulthandler").is_enabled()})
 
 
 def _marks(n: int = 1) -> list[dict]:
@@ -567,6 +568,9 @@ def test_a_worker_respawned_after_a_crash_is_forked_from_the_same_template(metho
     # a template's workers are its children; workers forked from the client are the client's
     assert (first["parent"] == os.getpid()) == (method == "fork")
     assert first["sigterm_default"] and last["sigterm_default"]
+    # pytest enabled a fault handler in this process: a worker keeps none, whichever way it started
+    if not os.environ.get("PYTHONFAULTHANDLER"):
+        assert not first["faulthandler"] and not last["faulthandler"]
 
 
 FORK_PROBE = """
