@@ -556,26 +556,64 @@ def _generated_world(kind, seed):
     return parse_world(generate_world(kind, seed, 0, checker=None).doc)
 
 
+# ---- the taut search (taut): states (node, sense) that drop the turns no shortest path takes
+
+
+def _taut_planner(taut: bool, **params) -> OptimalPlanner:
+    planner = OptimalPlanner(search="lazy_astar", taut=taut, **params)
+    planner.prove_unreachable = False
+    return planner
+
+
+def _same_taut_answer(world):
+    """taut=True gives taut=False's status, proof flag and lengths to 1e-9, and a drawn path the
+    judge accepts; the trace records the choice and its counts."""
+    off = _taut_planner(False).plan(world, seed=0, budget=60.0)
+    on = _taut_planner(True).plan(world, seed=0, budget=60.0)
+    assert (on.status, on.proved) == (off.status, off.proved), world.name
+    for key in ("optimal_length", "length_to_goal_point"):
+        a, b = off.trace[key], on.trace[key]
+        assert (a is None) == (b is None), (world.name, key, a, b)
+        if a is not None:
+            assert b == pytest.approx(a, rel=1e-9, abs=0.0), (world.name, key)
+    if on.status == "success":
+        assert judge(world, on)[0] == "success"
+        assert geometry.path_length(on.path) == pytest.approx(on.trace["optimal_length"], rel=1e-5)
+    if "settled" in off.trace:  # a search ran (not the start already in the disk)
+        assert off.trace["taut"] is False and on.trace["taut"] is True
+        assert off.trace["turns_pruned"] == 0
+    return off, on
+
+
+# the two equalities every world set below must keep: the lazy search's answer is the whole graph's,
+# and the taut search's is the untaut one's
+SAME = pytest.mark.parametrize("same", [_same_answer, _same_taut_answer], ids=["lazy_vs_full", "taut_vs_untaut"])
+
+
+@SAME
 @pytest.mark.parametrize("path", _bundled(quick=True), ids=lambda p: str(p.relative_to(ROOT / "worlds")))
-def test_lazy_equals_full_graph_on_bundled_worlds(path):
-    _same_answer(load_world(path))
+def test_lazy_equals_full_graph_on_bundled_worlds(path, same):
+    same(load_world(path))
 
 
 @pytest.mark.slow
+@SAME
 @pytest.mark.parametrize("path", _bundled(quick=False), ids=lambda p: str(p.relative_to(ROOT / "worlds")))
-def test_lazy_equals_full_graph_on_every_bundled_world(path):
-    _same_answer(load_world(path))
+def test_lazy_equals_full_graph_on_every_bundled_world(path, same):
+    same(load_world(path))
 
 
+@SAME
 @pytest.mark.parametrize("kind, seed", _generated([0, 1]))
-def test_lazy_equals_full_graph_on_generated_worlds(kind, seed):
-    _same_answer(_generated_world(kind, seed))
+def test_lazy_equals_full_graph_on_generated_worlds(kind, seed, same):
+    same(_generated_world(kind, seed))
 
 
 @pytest.mark.slow
+@SAME
 @pytest.mark.parametrize("kind, seed", _generated([2, 3, 4]))
-def test_lazy_equals_full_graph_on_more_generated_worlds(kind, seed):
-    _same_answer(_generated_world(kind, seed))
+def test_lazy_equals_full_graph_on_more_generated_worlds(kind, seed, same):
+    same(_generated_world(kind, seed))
 
 
 def test_lazy_equals_full_graph_on_the_test_worlds():
@@ -612,57 +650,6 @@ def test_lazy_search_opens_only_covers_it_reaches():
     w = parse_world(world_doc(obs, bounds=(0, 0, 70, 12), start=(1, 6), goal=(19, 6)))
     _, lazy = _same_answer(w)
     assert lazy.trace["covers_opened"] <= 1
-
-
-# ---- the taut search (taut): states (node, sense) that drop the turns no shortest path takes
-
-
-def _taut_planner(taut: bool, **params) -> OptimalPlanner:
-    planner = OptimalPlanner(search="lazy_astar", taut=taut, **params)
-    planner.prove_unreachable = False
-    return planner
-
-
-def _same_taut_answer(world):
-    """taut=True gives taut=False's status, proof flag and lengths to 1e-9, and a drawn path the
-    judge accepts; the trace records the choice and its counts."""
-    off = _taut_planner(False).plan(world, seed=0, budget=60.0)
-    on = _taut_planner(True).plan(world, seed=0, budget=60.0)
-    assert (on.status, on.proved) == (off.status, off.proved), world.name
-    for key in ("optimal_length", "length_to_goal_point"):
-        a, b = off.trace[key], on.trace[key]
-        assert (a is None) == (b is None), (world.name, key, a, b)
-        if a is not None:
-            assert b == pytest.approx(a, rel=1e-9, abs=0.0), (world.name, key)
-    if on.status == "success":
-        assert judge(world, on)[0] == "success"
-        assert geometry.path_length(on.path) == pytest.approx(on.trace["optimal_length"], rel=1e-5)
-    if "settled" in off.trace:  # a search ran (not the start already in the disk)
-        assert off.trace["taut"] is False and on.trace["taut"] is True
-        assert off.trace["turns_pruned"] == 0
-    return off, on
-
-
-@pytest.mark.parametrize("path", _bundled(quick=True), ids=lambda p: str(p.relative_to(ROOT / "worlds")))
-def test_taut_equals_untaut_on_bundled_worlds(path):
-    _same_taut_answer(load_world(path))
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("path", _bundled(quick=False), ids=lambda p: str(p.relative_to(ROOT / "worlds")))
-def test_taut_equals_untaut_on_every_bundled_world(path):
-    _same_taut_answer(load_world(path))
-
-
-@pytest.mark.parametrize("kind, seed", _generated([0, 1]))
-def test_taut_equals_untaut_on_generated_worlds(kind, seed):
-    _same_taut_answer(_generated_world(kind, seed))
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("kind, seed", _generated([2, 3, 4]))
-def test_taut_equals_untaut_on_more_generated_worlds(kind, seed):
-    _same_taut_answer(_generated_world(kind, seed))
 
 
 def test_taut_equals_untaut_on_the_test_worlds():
