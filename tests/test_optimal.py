@@ -518,17 +518,23 @@ def _searched(search: str) -> OptimalPlanner:
     return planner
 
 
-def _same_answer(world):
-    full = _searched("full_graph").plan(world, seed=0, budget=60.0)
-    lazy = _searched("lazy_astar").plan(world, seed=0, budget=60.0)
-    assert (lazy.status, lazy.proved) == (full.status, full.proved), world.name
+def _assert_same_answer(world, ref, res) -> None:
+    """``res`` has ``ref``'s status, proof flag and lengths (to the disk, to the goal point) to 1e-9,
+    and its path, when it has one, is judged a success."""
+    assert (res.status, res.proved) == (ref.status, ref.proved), world.name
     for key in ("optimal_length", "length_to_goal_point"):
-        a, b = full.trace[key], lazy.trace[key]
+        a, b = ref.trace[key], res.trace[key]
         assert (a is None) == (b is None), (world.name, key, a, b)
         if a is not None:
             assert b == pytest.approx(a, rel=1e-9, abs=0.0), (world.name, key)
-    if lazy.status == "success":
-        assert judge(world, lazy)[0] == "success"
+    if res.status == "success":
+        assert judge(world, res)[0] == "success"
+
+
+def _same_answer(world):
+    full = _searched("full_graph").plan(world, seed=0, budget=60.0)
+    lazy = _searched("lazy_astar").plan(world, seed=0, budget=60.0)
+    _assert_same_answer(world, full, lazy)
     return full, lazy
 
 
@@ -570,14 +576,8 @@ def _same_taut_answer(world):
     judge accepts; the trace records the choice and its counts."""
     off = _taut_planner(False).plan(world, seed=0, budget=60.0)
     on = _taut_planner(True).plan(world, seed=0, budget=60.0)
-    assert (on.status, on.proved) == (off.status, off.proved), world.name
-    for key in ("optimal_length", "length_to_goal_point"):
-        a, b = off.trace[key], on.trace[key]
-        assert (a is None) == (b is None), (world.name, key, a, b)
-        if a is not None:
-            assert b == pytest.approx(a, rel=1e-9, abs=0.0), (world.name, key)
+    _assert_same_answer(world, off, on)
     if on.status == "success":
-        assert judge(world, on)[0] == "success"
         assert geometry.path_length(on.path) == pytest.approx(on.trace["optimal_length"], rel=1e-5)
     if "settled" in off.trace:  # a search ran (not the start already in the disk)
         assert off.trace["taut"] is False and on.trace["taut"] is True
