@@ -1411,14 +1411,13 @@ class _LazyGraph:
         self.n_edges = 0
         # The taut search's data (see _taut_astar): per node its position and the unit
         # counter-clockwise tangent T of its cover's boundary there (zero where a node's segments
-        # need not be tangent: point nodes and corners); per edge the sense in which it leaves u and
-        # arrives at v when run forwards (+1 along T, -1 against it, 0 when unknown: not pruned).
+        # need not be tangent: point nodes and corners). Each edge's senses, in which it leaves u and
+        # arrives at v when run forwards (+1 along T, -1 against it, 0 when unknown: not pruned), ride
+        # in its adjacency entries (add_edges).
         self.taut = taut
         if taut:
             self.pos_arr = np.zeros((64, 2))
             self.tan_arr = np.zeros((64, 2))
-            self.sense_u: list[int] = []
-            self.sense_v: list[int] = []
             # the covers' shape per index, for the tangents (Ellipses.take per batch cost more)
             self.axes = self.covers.semi_axes
             self.rot = np.stack([self.covers.cos, self.covers.sin], axis=1) if n else np.zeros((0, 2))
@@ -1472,8 +1471,6 @@ class _LazyGraph:
             lst.append(np.asarray(col))
         if self.taut:
             su, sv = (x.tolist() for x in self._senses(u, v, w, kind))
-            self.sense_u.extend(su)
-            self.sense_v.extend(sv)
             # the taut search's entries also carry the senses in which they leave and arrive
             for e, (a, b, ww, lu, lv) in enumerate(zip(u.tolist(), v.tolist(), w.tolist(), su, sv), start=first):
                 self.adj[a].append((b, ww, e, False, lu, lv))

@@ -714,7 +714,12 @@ def test_taut_search_keeps_the_degenerate_turns(case, monkeypatch):
     assert_valid_path(w, on)
     G = graphs[-1]
     u, v = (np.concatenate(G.edges[k]) for k in (0, 1))
-    su, sv = np.array(G.sense_u), np.array(G.sense_v)
+    # each edge's senses, from its forward adjacency entry (v, w, edge, reversed, leave, arrive)
+    su, sv = np.zeros(G.n_edges, dtype=int), np.zeros(G.n_edges, dtype=int)
+    for entries in G.adj:
+        for _, _, e, rev, leave, arrive in entries:
+            if not rev:
+                su[e], sv[e] = leave, arrive
     on_cover = G.tan_arr[:G.n_nodes].any(axis=1)
     assert ((on_cover[u] & (su == 0)) | (on_cover[v] & (sv == 0))).any()
     if case == "goal_circle_corners":
