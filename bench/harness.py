@@ -938,11 +938,14 @@ def run_experiment(exp: Experiment, db: str = "results/navbench.sqlite", *, regi
                    jobs: int | None = None, executor: str | Executor = "local", resume: bool = False,
                    on_start: Callable[[int, int], None] | None = None,
                    on_record: Callable[[RunRecord], None] | None = None,
-                   command: str = "", memory_limit: int | None = MEMORY_LIMIT) -> ExperimentRun:
+                   command: str = "", memory_limit: int | None = MEMORY_LIMIT,
+                   blobs: bool = True) -> ExperimentRun:
     """Run an experiment into the database ``db``; each run is stored as it finishes.
 
     ``on_start(planned, to_run)`` is called once the plan is known, ``on_record(record)`` after
     each run is stored. ``memory_limit`` (bytes, None for none) caps each run's address space.
+    The result's records are read back from the database at the end; ``blobs=False`` reads
+    them without their path, trace and progress (empty), which is all a table needs.
     Ctrl-C stops the pool and keeps what finished (``interrupted`` is set and
     KeyboardInterrupt is re-raised after the experiment is marked interrupted).
     """
@@ -1044,7 +1047,7 @@ def run_experiment(exp: Experiment, db: str = "results/navbench.sqlite", *, regi
             _quietly(lambda: store.release_claims(owner))
         order = {k: i for i, k in enumerate(all_keys)}
         try:
-            stored = load_runs_by_keys(db, all_keys, conditions)
+            stored = load_runs_by_keys(db, all_keys, conditions, blobs=blobs)
         except CLIError:
             if sys.exc_info()[0] is None:
                 raise

@@ -512,21 +512,30 @@ class Store:
         return self._write(write)
 
 
-def _records(con: sqlite3.Connection, where: str = "", args: Iterable = ()) -> list[dict]:
+def _records(con: sqlite3.Connection, where: str = "", args: Iterable = (), blobs: bool = True) -> list[dict]:
+    """The runs selected by ``where``, each a dict of every field; with ``blobs=False`` without
+    the path, trace and progress (read as empty): the scalar columns a table or a summary needs,
+    without decoding some 20 KB per run."""
     cols = [name for name, _ in _RUN_COLUMNS]
     # A reader of a database written before a field existed (and that it may not migrate: a
     # read-only copy) reads that field as NULL, which the record takes as the field's default.
     have = {r[1] for r in con.execute("PRAGMA table_info(runs)")}
     selected = ", ".join(f"runs.{c}" if c in have else f"NULL AS {c}" for c in cols)
-    q = (f"SELECT runs.id, {selected}, planner_configs.params, "
-         f"paths.dims, paths.points, paths.data, traces.data FROM runs "
-         f"LEFT JOIN planner_configs ON planner_configs.hash = runs.planner_config_hash "
-         f"LEFT JOIN paths ON paths.run_id = runs.id LEFT JOIN traces ON traces.run_id = runs.id "
-         f"{where} ORDER BY runs.id")
+    if blobs:
+        q = (f"SELECT runs.id, {selected}, planner_configs.params, "
+             f"paths.dims, paths.points, paths.data, traces.data FROM runs "
+             f"LEFT JOIN planner_configs ON planner_configs.hash = runs.planner_config_hash "
+             f"LEFT JOIN paths ON paths.run_id = runs.id LEFT JOIN traces ON traces.run_id = runs.id "
+             f"{where} ORDER BY runs.id")
+    else:
+        q = (f"SELECT runs.id, {selected}, planner_configs.params, NULL, NULL, NULL, NULL FROM runs "
+             f"LEFT JOIN planner_configs ON planner_configs.hash = runs.planner_config_hash "
+             f"{where} ORDER BY runs.id")
     progress: dict[int, list] = {}
-    for rid, t, v in con.execute(f"SELECT run_id, time, best_cost FROM progress WHERE run_id IN "
-                                 f"(SELECT runs.id FROM runs {where}) ORDER BY run_id, time", list(args)):
-        progress.setdefault(rid, []).append([t, v])
+    if blobs:
+        for rid, t, v in con.execute(f"SELECT run_id, time, best_cost FROM progress WHERE run_id IN "
+                                     f"(SELECT runs.id FROM runs {where}) ORDER BY run_id, time", list(args)):
+            progress.setdefault(rid, []).append([t, v])
     out = []
     for row in con.execute(q, list(args)):
         rid = row[0]
@@ -573,10 +582,10 @@ def load_runs(db_path: str | Path, experiment: str | None = None) -> list[dict]:
 
 
 def load_runs_by_keys(db_path: str | Path, keys: Iterable[tuple[str, str, int]],
-                      conditions: str | None = None) -> list[dict]:
+                      conditions: str | None = None, blobs: bool = True) -> list[dict]:
     """The stored runs with these (world hash, planner configuration hash, seed) keys, one per key
     (the latest stored, under these run ``conditions`` when given): what one experiment's table
-    shows, including runs kept by --resume."""
+    shows, including runs kept by --resume. ``blobs=False``: without path, trace and progress."""
     wanted = set(keys)
     if not wanted:
         return []
@@ -591,7 +600,7 @@ def load_runs_by_keys(db_path: str | Path, keys: Iterable[tuple[str, str, int]],
         inner += " AND conditions = ?"
         args.append(conditions)
     where = f"WHERE runs.id IN ({inner} GROUP BY world_hash, planner_config_hash, seed)"
-    rows = _reading(db_path, lambda con: _records(con, where, args))
+    rows = _reading(db_path, lambda con: _records(con, where, args, blobs))
     return [r for r in rows if (r["world_hash"], r["planner_config_hash"], r["seed"]) in wanted]
 
 

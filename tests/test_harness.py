@@ -9,6 +9,7 @@ import sqlite3
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -117,6 +118,19 @@ def test_results_do_not_depend_on_jobs(tmp_path):
         runs[jobs] = {r.seed: [list(p) for p in r.path] for r in recs}
     assert runs[1] == runs[3] and len(runs[1]) == 6
     assert len({json.dumps(p) for p in runs[1].values()}) == 6  # each seed its own generator
+
+
+def test_records_without_blobs_are_the_records_without_their_path_trace_and_progress(tmp_path):
+    # bench run's table reads the experiment's records back without path, trace and progress;
+    # every other field is what the full read gives (a --resume run, stored before, included)
+    exp = Experiment((EMPTY,), (PlannerEntry("cpu", {"iterations": 10}),), budget=0.5, n_seeds=3)
+    db = str(tmp_path / "r.sqlite")
+    full = run_experiment(exp, db, registry=registry("cpu"), jobs=1).records
+    light = run_experiment(exp, db, registry=registry("cpu"), jobs=1, resume=True, blobs=False).records
+    assert len(full) == len(light) == 3 and all(len(r.path) and r.trace for r in full)
+    for f, g in zip(full, light, strict=True):
+        assert (g.path, g.trace, g.progress) == ((), {}, ())
+        assert replace(f, path=(), trace={}, progress=()) == g
 
 
 def test_execute_task_times_plan_only():

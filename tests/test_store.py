@@ -78,6 +78,25 @@ def test_reading_back_by_keys_takes_the_latest_run_per_key_under_the_conditions(
     assert load_runs_by_keys(db, [("wh", "ch", 1)], conditions="c3") == []
 
 
+def test_reading_back_without_blobs_gives_the_same_scalars_and_empty_blobs(tmp_path):
+    # what a table needs: every scalar field and the parameters as with blobs, no path, trace
+    # or progress (the path, the trace and the progress rows are not read)
+    db = tmp_path / "r.sqlite"
+    with Store(db) as s:
+        s.add_config("ch", "p", "1.0", {"k1": 90.0})
+        for seed in (1, 2):
+            s.add_run(record(seed=seed, path_length=float(seed)))
+    keys = [("wh", "ch", 1), ("wh", "ch", 2)]
+    full, light = load_runs_by_keys(db, keys), load_runs_by_keys(db, keys, blobs=False)
+    assert len(full) == len(light) == 2
+    for f, g in zip(full, light, strict=True):
+        assert f["path"] and f["trace"] and f["progress"]
+        assert (g["path"], g["trace"], g["progress"]) == ([], {}, [])
+        blobs = ("path", "trace", "progress")
+        assert {k: v for k, v in f.items() if k not in blobs} == {k: v for k, v in g.items() if k not in blobs}
+        assert g["params"] == {"k1": 90.0}
+
+
 def test_paths_are_stored_uncompressed_and_older_compressed_ones_still_read():
     import zlib
 

@@ -115,7 +115,8 @@ def _run_to(args, registry, exp, db, progress, out) -> int:
         result = run_experiment(exp, db, registry=registry, jobs=args.jobs, executor=executor,
                                 resume=args.resume, on_start=progress.start, on_record=on_record,
                                 memory_limit=parse_size(getattr(args, "memory_limit", "2G")),
-                                command=" ".join(["bench", *sys.argv[1:]]) if sys.argv else "bench run")
+                                command=" ".join(["bench", *sys.argv[1:]]) if sys.argv else "bench run",
+                                blobs=False)  # the table and the summary read scalars only
     except KeyboardInterrupt:
         progress.finish()
         print(f"bench: interrupted; {progress.done} runs finished and stored in {db}; "
