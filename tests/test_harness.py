@@ -532,7 +532,7 @@ class EnvironmentPlanner:
         return PlanResult(straight(world), "success", 0.0, trace={
             "mark": os.environ.get("NAVBENCH_TEST_MARK"), "pid": os.getpid(), "parent": os.getppid(),
             "sigterm_default": signal.getsignal(signal.SIGTERM) == signal.SIG_DFL,
-            "faulthandler": __import__("faulthandler").is_enabled()})
+            "faulthandler": __import__("faulthandler").is_enabled(), "numpy_ma": "numpy.ma" in sys.modules})
 
 
 def _marks(n: int = 1) -> list[dict]:
@@ -604,7 +604,9 @@ def probe(case):
     try:
         (o,) = ex.run([Task(0, w.content_hash, sys.argv[1], "env", {}, 1, 1.0, 20.0, world_to_dict(w))])
         t = o.result["trace"]
-        out[case] = [ex.start_method, t["parent"] == os.getpid(), t["sigterm_default"]]
+        # numpy.ma (imported by numpy on the first np.unique) is there before a worker's first
+        # run, not imported inside its planning time, whichever way the worker started
+        out[case] = [ex.start_method, t["parent"] == os.getpid(), t["sigterm_default"], t["numpy_ma"]]
     finally:
         ex.close()
 
@@ -630,9 +632,9 @@ def test_workers_fork_from_the_client_only_when_it_holds_nothing_a_worker_must_n
                           timeout=120)
     assert proc.returncode == 0, proc.stderr
     out = json.loads(proc.stdout.strip().splitlines()[-1])
-    assert out == {"clean": ["fork", True, True], "ompl": ["template", False, True],
-                   "thread": ["template", False, True], "clean again": ["fork", True, True],
-                   "planner module": ["template", False, True]}
+    assert out == {"clean": ["fork", True, True, True], "ompl": ["template", False, True, True],
+                   "thread": ["template", False, True, True], "clean again": ["fork", True, True, True],
+                   "planner module": ["template", False, True, True]}
 
 
 def test_fork_unsafe_reason_names_what_makes_a_fork_unsafe(monkeypatch):
