@@ -926,6 +926,28 @@ def _optimal_lengths(worlds: list[World], registry: Registry, store, executor: E
     return out
 
 
+def platform_text() -> str:
+    """``platform.platform()``, on Linux without the ``uname -p`` subprocess it starts for the
+    processor field (10-15 ms of every `bench run` here, before its first run is sent): the same
+    text wherever that field is empty or the machine's name, as on every Linux we know of."""
+    u = os.uname()
+    if u.sysname != "Linux":
+        return platform.platform()
+    try:
+        libc = "".join(os.confstr("CS_GNU_LIBC_VERSION").split())  # "glibc 2.36" -> "glibc2.36"
+    except (AttributeError, ValueError, OSError, TypeError):
+        return platform.platform()
+    return "-".join(filter(None, (u.sysname, u.release, u.machine, "with", libc))) if libc else \
+        "-".join(filter(None, (u.sysname, u.release, u.machine)))
+
+
+def cpu_text() -> str:
+    """The experiment's ``cpu``: ``platform.processor()`` or else the machine; on Linux the machine
+    (what ``uname -p`` gives there, or "unknown", which ``platform.processor()`` reads as empty)."""
+    u = os.uname()
+    return u.machine if u.sysname == "Linux" else (platform.processor() or platform.machine())
+
+
 def _quietly(fn: Callable[[], Any]) -> None:
     """Book-keeping on the way out of a failure: the failure, not a second one, is reported."""
     try:
@@ -974,8 +996,8 @@ def run_experiment(exp: Experiment, db: str = "results/navbench.sqlite", *, regi
     experiment_row = {
         "id": new_id, "name": exp.name, "created": _now(), "state": "running", "command": command,
         "spec_hash": spec_hash, "spec": exp.to_dict(), "navbench_version": __version__, "host": host,
-        "platform": platform.platform(), "python": platform.python_version(),
-        "cpu": platform.processor() or platform.machine(), "budget": exp.budget,
+        "platform": platform_text(), "python": platform.python_version(),
+        "cpu": cpu_text(), "budget": exp.budget,
         "time_limit": limit, "jobs": getattr(ex, "jobs", jobs), "executor": getattr(ex, "name", str(executor)),
         "runs_planned": len(all_keys)}
     owner = f"{host}:{os.getpid()}:{new_id}"

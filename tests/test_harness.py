@@ -704,3 +704,26 @@ def test_a_new_template_never_ends_another_executors_live_workers(monkeypatch):
         first.close()
     assert a["status"] == b["status"] == c["status"] == "success"
     assert a["trace"]["pid"] == b["trace"]["pid"]  # the first executor's worker lived on
+
+
+PLATFORM_PROBE = """
+import json, platform, subprocess
+real = subprocess.Popen
+def refuse(*a, **k):
+    raise AssertionError("a subprocess was started")
+subprocess.Popen = refuse  # a fresh interpreter: platform's caches are empty
+from bench.harness import cpu_text, platform_text
+got = [platform_text(), cpu_text()]
+subprocess.Popen = real
+print(json.dumps([got, [platform.platform(), platform.processor() or platform.machine()]]))
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the subprocess-free path is Linux's")
+def test_the_experiments_platform_and_cpu_are_platforms_own_text_without_its_subprocess():
+    # platform.platform() and platform.processor() run `uname -p` (10-15 ms of each bench run)
+    proc = subprocess.run([sys.executable, "-c", PLATFORM_PROBE], cwd=ROOT, capture_output=True, text=True,
+                          check=False, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    got, want = json.loads(proc.stdout)
+    assert got == want
