@@ -234,7 +234,11 @@ def _limit_memory(limit: int | None, unlimited: int) -> None:
 class _StdoutCapture:
     """The worker's fd 1 redirected to a pipe drained by a thread, so that a planner's (or its
     native library's) prints neither reach the client's stdout (``--output json`` is one record
-    a line) nor block the worker; the last :data:`STDOUT_TAIL` bytes of each run are kept."""
+    a line) nor block the worker; the last :data:`STDOUT_TAIL` bytes of each run are kept.
+
+    The pipe is read only under the lock, by the thread when it has data and by :meth:`take`
+    itself, so whatever was written before ``take()`` is either in the pipe or already in the
+    buffer when ``take()`` holds the lock: it reads the rest without waking the thread."""
 
     def __init__(self) -> None:
         import threading
@@ -244,27 +248,44 @@ class _StdoutCapture:
         r, w = os.pipe()
         os.dup2(w, 1)
         os.close(w)
+        os.set_blocking(r, False)
         self._r = r
-        self._cond = threading.Condition()
+        self._lock = threading.Lock()
         self._buf = bytearray()
         self._total = 0
-        self._marks = 0
+        self._closed = False
         threading.Thread(target=self._drain, name="navbench-stdout", daemon=True).start()
 
-    def _drain(self) -> None:
-        while True:
+    def _read_available(self) -> None:
+        """Move what the pipe holds into the buffer (the caller holds the lock)."""
+        while not self._closed:
             try:
                 chunk = os.read(self._r, 1 << 16)
+            except BlockingIOError:
+                return
+            except OSError:
+                self._closed = True
+                return
+            if not chunk:  # every writer gone
+                self._closed = True
+                return
+            self._total += len(chunk)
+            self._buf += chunk
+            if len(self._buf) > 4 * STDOUT_TAIL:
+                del self._buf[: len(self._buf) - 2 * STDOUT_TAIL]
+
+    def _drain(self) -> None:
+        import select
+
+        poller = select.poll()
+        poller.register(self._r, select.POLLIN)
+        while not self._closed:
+            try:
+                poller.poll()  # (without the lock: take() may read meanwhile)
             except OSError:
                 return
-            if not chunk:
-                return
-            with self._cond:
-                self._total += len(chunk)
-                self._buf += chunk
-                if len(self._buf) > 4 * STDOUT_TAIL:
-                    del self._buf[: len(self._buf) - 2 * STDOUT_TAIL]
-                self._cond.notify_all()
+            with self._lock:
+                self._read_available()
 
     def take(self) -> tuple[int, str]:
         """(bytes printed since the last call, their tail as text)."""
@@ -273,22 +294,12 @@ class _StdoutCapture:
                 sys.stdout.flush()
         except (OSError, ValueError):
             pass
-        self._marks += 1
-        mark = f"\0navbench-stdout-mark-{self._marks}\0".encode()
-        os.write(1, mark)  # not under the lock: the drain thread needs it to empty a full pipe
-        with self._cond:
-            self._cond.wait_for(lambda: mark in self._buf, timeout=5.0)
-            buf = bytes(self._buf)
-            total = self._total
+        with self._lock:
+            self._read_available()
+            buf, total = bytes(self._buf), self._total
             self._buf.clear()
             self._total = 0
-        head, found, rest = buf.rpartition(mark)
-        if found:  # anything after the mark (a planner's straggling child) counts for the next run
-            with self._cond:
-                self._buf[:0] = rest
-                self._total += len(rest)
-            buf, total = head, total - len(mark) - len(rest)
-        return max(0, total), buf[-STDOUT_TAIL:].decode("utf-8", "replace")
+        return total, buf[-STDOUT_TAIL:].decode("utf-8", "replace")
 
 
 def _exit_with_parent(period: float = 1.0) -> None:
@@ -370,12 +381,15 @@ def _worker_main(conn, registry: Registry, preload: list[str]) -> None:
             setup = None
             try:
                 # set-up: the world parsed once per worker, before the run's clock starts (the
-                # client restarts the hard limit on "started"), its time recorded as setup_time
+                # client restarts the hard limit on "started"), its time recorded as setup_time;
+                # a task without the world (this worker holds it) has no set-up to wait for, and
+                # the client starts its hard limit when it hands it over (_Worker._head_started)
                 t_setup = time.perf_counter()
                 if task.world_doc is not None:
                     worlds[task.world_hash] = parse_world(task.world_doc, task.world_source)
                 setup = time.perf_counter() - t_setup
-                conn.send(("started", task.index, setup))
+                if task.world_doc is not None:
+                    conn.send(("started", task.index, setup))
                 _limit_memory(getattr(task, "memory_limit", None), unlimited)
                 try:
                     out = execute_task(task, registry, worlds[task.world_hash], classes)
@@ -431,6 +445,7 @@ class _Worker:
         self.sent_at = 0.0  # when the head started (as far as the client can tell)
         self.setting_up = False  # the head's world is still being received and parsed
         self.worlds: set[str] = set()
+        self.with_world: set[int] = set()  # queued tasks sent with their world (those say "started")
 
     @property
     def task(self) -> Task | None:
@@ -440,23 +455,29 @@ class _Worker:
         """Hand the worker a task; False when it has just died (its sentinel will say so)."""
         if self.broken:
             return False
+        held = task.world_hash in self.worlds
         try:
-            self.conn.send(replace(task, world_doc=None) if task.world_hash in self.worlds else task)
+            self.conn.send(replace(task, world_doc=None) if held else task)
         except (BrokenPipeError, ConnectionResetError, OSError):
             self.broken = True
             if self.proc.is_alive():  # dying anyway: make sure its sentinel fires
                 self.proc.kill()
             return False
         self.worlds.add(task.world_hash)
+        if not held and task.world_doc is not None:  # the worker parses it and says "started"
+            self.with_world.add(task.index)
         self.queue.append(task)  # the full task: it may have to go to another worker
         if len(self.queue) == 1:
             self._head_started(time.monotonic())
         return True
 
     def _head_started(self, now: float) -> None:
+        """The head is handed over now: a head sent with its world is limited by the set-up
+        limit until the worker says "started"; one without starts its own hard limit now."""
         self.sent_at = now
-        self.deadline = now + SETUP_TIME_LIMIT if self.queue else math.inf
-        self.setting_up = bool(self.queue)
+        head = self.queue[0] if self.queue else None
+        self.setting_up = head is not None and head.index in self.with_world
+        self.deadline = math.inf if head is None else now + (SETUP_TIME_LIMIT if self.setting_up else head.time_limit)
 
     def started(self, index: int, now: float) -> None:
         """The head's world is parsed and its plan() starts: its hard limit starts now (set-up,
@@ -465,12 +486,14 @@ class _Worker:
             self.sent_at = now
             self.deadline = now + self.queue[0].time_limit
             self.setting_up = False
+            self.with_world.discard(index)
 
     def finished(self, index: int) -> Task:
         """The head is done (the worker has already started the next one)."""
         task = self.queue.popleft()
         if task.index != index:
             raise RuntimeError(f"worker {self.slot} answered task {index}, expected {task.index}")
+        self.with_world.discard(index)
         self._head_started(time.monotonic())
         return task
 
@@ -478,6 +501,7 @@ class _Worker:
         """The tasks waiting behind the head, taken back (the worker is gone)."""
         rest = list(self.queue)[1:]
         self.queue.clear()
+        self.with_world.clear()
         return rest
 
     def kill(self) -> None:

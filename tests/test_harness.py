@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from bench import harness
 from bench.experiment import Experiment, PlannerEntry
 from bench.harness import LocalExecutor, Task, execute_task, run_experiment
 from bench.store import list_experiments, load_runs
@@ -153,6 +154,25 @@ def test_the_executor_respawns_after_a_killed_worker():
         ex.close()
     assert [o.result["status"] for o in outs] == ["error", "success", "timeout", "success"]
     assert not ex.workers
+
+
+@pytest.mark.parametrize("method", ["fork", "template"])
+def test_runs_of_a_world_the_worker_holds_get_their_hard_limit_not_the_set_up_one(monkeypatch, method):
+    # only a task sent with its world says "started" (after parsing it); the others start their
+    # hard limit when handed over: neither killed at the set-up limit nor left without a limit
+    monkeypatch.setattr(harness, "SETUP_TIME_LIMIT", 0.25)
+    w = load_world(EMPTY)
+    doc = world_to_dict(w)
+    tasks = [Task(i, w.content_hash, EMPTY, name, params, 1, 0.2, 1.5, doc)
+             for i, (name, params) in enumerate([("slow", {"delay": 0.5}), ("slow", {"delay": 0.5}),
+                                                  ("slow", {"delay": 0.5}), ("hang", {})])]
+    ex = LocalExecutor(jobs=1, registry=registry(), start_method=method)
+    try:
+        outs = sorted(ex.run(tasks), key=lambda o: o.task.index)
+    finally:
+        ex.close()
+    assert [o.result["status"] for o in outs] == ["success"] * 3 + ["timeout"], [o.result["message"] for o in outs]
+    assert "hard time limit of 1.5 s" in outs[3].result["message"]
 
 
 def test_a_timeout_also_kills_the_planners_child_processes(tmp_path):
@@ -727,3 +747,35 @@ def test_the_experiments_platform_and_cpu_are_platforms_own_text_without_its_sub
     assert proc.returncode == 0, proc.stderr
     got, want = json.loads(proc.stdout)
     assert got == want
+
+
+CAPTURE_PROBE = """
+import json, os, sys, threading
+from bench.harness import _StdoutCapture
+cap = _StdoutCapture()
+out = []
+os.write(1, b"a" * 10)
+print("print", end="")  # Python's buffer is flushed by take()
+out.append(cap.take())
+out.append(cap.take())  # nothing since
+# more than the pipe holds, from another thread: the drain thread keeps the writer going
+t = threading.Thread(target=lambda: os.write(1, b"x" * 300_000 + b"tail"))
+t.start()
+t.join()
+out.append(cap.take())
+for i in range(200):  # each take() returns exactly what came since the one before
+    os.write(1, str(i).encode())
+    got = cap.take()
+    assert got == (len(str(i)), str(i)), (i, got)
+sys.stderr.write(json.dumps(out))
+"""
+
+
+def test_a_workers_stdout_capture_returns_exactly_what_was_printed_since_the_last_take():
+    proc = subprocess.run([sys.executable, "-c", CAPTURE_PROBE], cwd=ROOT, capture_output=True, text=True,
+                          check=False, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == ""  # fd 1 went to the capture
+    first, empty, big = json.loads(proc.stderr)
+    assert first == [15, "aaaaaaaaaaprint"] and empty == [0, ""]
+    assert big[0] == 300_004 and big[1].endswith("xtail") and len(big[1]) == 4000
