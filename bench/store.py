@@ -141,7 +141,8 @@ def _str_keys(x: Any) -> bool:
                 return False
         return True
     if isinstance(x, (list, tuple)):
-        return all(type(v) in _SCALARS or _str_keys(v) for v in x)
+        # a list of numbers (most of a trace) by its set of element types, one C-level pass
+        return set(map(type, x)) <= _SCALARS or all(type(v) in _SCALARS or _str_keys(v) for v in x)
     return not isinstance(x, Mapping)  # a dict subclass or another mapping: jsonable converts it
 
 
