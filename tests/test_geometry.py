@@ -590,55 +590,113 @@ def test_min_enclosing_ellipse_memory_is_linear_in_the_vertices(monkeypatch):
     assert np.allclose(c, c2, rtol=1e-7) and np.allclose(semi, semi2, rtol=1e-7)
 
 
-def _closest_local_in_place(x, y, a, b):
-    """The closest-point iteration as it was before it carried only the points still
-    iterating (every point updated in place each round): the reference it must equal bit for bit."""
-    x, y, a, b = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, y, a, b)))
-    sx, sy = np.where(x < 0, -1.0, 1.0), np.where(y < 0, -1.0, 1.0)
+def _closest_local_newton_on_f(x, y, a, b):
+    """The closest-point iteration before Newton's method moved from F to G (bench.geometry at
+    d4990c9, verbatim): Newton on F(s) = (A X / (s + D))^2 + (B Y / s)^2 - 1 from the lower end of
+    the bracket, with a geometric bisection step alongside, 10 rounds on the reference workload.
+    It equalled the in-place iteration before it bit for bit; it is the reference the current
+    iteration must agree with to rounding."""
+    x, y, a, b = (np.asarray(v, dtype=float) for v in (x, y, a, b))
+    if not x.shape == y.shape == a.shape == b.shape:  # (np.broadcast_arrays costs ~10 us)
+        x, y, a, b = np.broadcast_arrays(x, y, a, b)
+    shape = x.shape
+    x, y, a, b = (v.reshape(-1) for v in (x, y, a, b))  # flat: the iteration indexes points
     px, py = np.abs(x), np.abs(y)
+    # Work with the major axis along x; swap where it is not. (Each np.where below that has
+    # no point to choose for is skipped: it would only copy.)
     swap = b > a
-    A, B = np.where(swap, b, a), np.where(swap, a, b)
-    X, Y = np.where(swap, py, px), np.where(swap, px, py)
+    swapped = bool(swap.any())
+    if swapped:
+        A, B = np.where(swap, b, a), np.where(swap, a, b)
+        X, Y = np.where(swap, py, px), np.where(swap, px, py)
+    else:
+        A, B, X, Y = a, b, px, py
     D = A * A - B * B
     AX, BY = A * X, B * Y
+    # Y == 0: on the major axis. Near the centre (A X <= D) the closest point leaves the axis.
     on_axis = Y == 0
     special = on_axis & (AX <= D)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         lo = np.maximum(BY, AX - D)
         hi = np.maximum(np.hypot(AX, BY), lo)
         s = lo.copy()
-        todo = ~special & (hi > lo)
-
-        def F(s_):
-            g1, g2 = AX / (s_ + D), BY / s_
-            return g1 * g1 + g2 * g2 - 1.0, g1, g2
-
+        # Only the points still iterating are carried (each point's arithmetic is its own, so
+        # the result is the same as iterating all of them in place).
+        act = (~special & (hi > lo)).nonzero()[0]  # (np.flatnonzero without its wrapper)
+        if len(act) < len(s):
+            lo, hi, s_, ax, by, dd = lo[act], hi[act], s[act], AX[act], BY[act], D[act]
+        else:  # every point iterates (lo, hi and s_ are replaced before anything writes them)
+            s_, ax, by, dd = s, AX, BY, D
+        # The round below does the same arithmetic as one expression per quantity, element by
+        # element (the same operands, the same order), with fewer numpy calls: temporaries
+        # updated in place, constants as 0-d arrays (a Python float is converted on every
+        # call), survivors taken by index (cheaper than a boolean mask).
+        one, minus_two, zero, rel, f_tol = (np.array(v) for v in (1.0, -2.0, 0.0, 4e-16, 1e-15))
+        k = len(act)
         for _ in range(200):
-            if not todo.any():
+            if not k:
                 break
-            f, g1, g2 = F(s)
-            df = -2.0 * (g1 * g1 / (s + D) + g2 * g2 / s)
-            newton = np.where((df < 0) & (f > 0), s - f / df, s)
-            mid = np.sqrt(lo * hi)
-            fm, _, _ = F(mid)
-            lo = np.where(fm >= 0, np.maximum(lo, mid), lo)
-            hi = np.where(fm < 0, np.minimum(hi, mid), hi)
-            s_new = np.where(todo, np.clip(np.maximum(newton, lo), lo, hi), s)
-            lo = np.where(todo, np.maximum(lo, s_new), lo)
-            done = (s_new - s <= 4e-16 * s_new) & (f <= 1e-15) | (hi - lo <= 4e-16 * hi)
-            s = s_new
-            todo = todo & ~done
+            # (sd, g1, g2 and df are this round's own arrays: once read, each holds the next
+            # quantity instead of a new one)
+            sd = s_ + dd
+            g1 = ax / sd
+            g2 = by / s_
+            g1 *= g1
+            g2 *= g2
+            f = g1 + g2
+            f -= one  # F(s) = (A X / (s + D))^2 + (B Y / s)^2 - 1
+            df = g1 / sd
+            df += np.divide(g2, s_, out=g2)
+            df *= minus_two  # F'(s) = -2 (g1 / (s + D) + g2 / s)
+            # F >= 0 at s (s never passes the root), so s is a lower bound.
+            newton_ok = df < zero
+            newton_ok &= f > zero
+            step = np.divide(f, df, out=sd)
+            newton = np.where(newton_ok, np.subtract(s_, step, out=step), s_)
+            mid = lo * hi
+            np.sqrt(mid, out=mid)
+            m1 = np.add(mid, dd, out=g1)
+            np.divide(ax, m1, out=m1)
+            m1 *= m1
+            m2 = np.divide(by, mid, out=g2)
+            m2 *= m2
+            m1 += m2
+            # F(mid) >= 0: the root is above mid (v - 1 >= 0 exactly when v >= 1: a difference
+            # from 1 never rounds to zero or changes sign)
+            above = m1 >= one
+            lo = np.where(above, np.maximum(lo, mid, out=df), lo)
+            hi = np.where(above, hi, np.minimum(hi, mid, out=g1))
+            s_new = np.maximum(newton, lo, out=newton)
+            np.minimum(s_new, hi, out=s_new)
+            np.maximum(lo, s_new, out=lo)  # lo is np.where's new array, no one else's
+            # done: (s_new - s <= 4e-16 s_new) & (f <= 1e-15) | (hi - lo <= 4e-16 hi)
+            done = np.subtract(s_new, s_, out=df) <= np.multiply(s_new, rel, out=g1)
+            done &= f <= f_tol
+            done |= np.subtract(hi, lo, out=df) <= np.multiply(hi, rel, out=g1)
+            s[act] = s_new
+            if np.count_nonzero(done):
+                keep = np.logical_not(done, out=done).nonzero()[0]
+                act, lo, hi, s_ = act[keep], lo[keep], hi[keep], s_new[keep]
+                ax, by, dd = ax[keep], by[keep], dd[keep]
+                k = len(act)
+            else:
+                s_ = s_new
         qx = A * A * X / (s + D)
         qy = np.where(Y > 0, B * B * Y / s, 0.0)
-        sqx = np.where(D > 0, A * AX / D, 0.0)
-        sqy = B * np.sqrt(np.clip(1.0 - (sqx / A) ** 2, 0.0, None))
-    qx, qy = np.where(special, sqx, qx), np.where(special, sqy, qy)
-    qx = np.where(on_axis & ~special, A, qx)
-    qx, qy = np.where(swap, qy, qx), np.where(swap, qx, qy)
-    return qx * sx, qy * sy
+        if special.any():
+            sqx = np.where(D > 0, A * AX / D, 0.0)
+            sqy = B * np.sqrt(np.clip(1.0 - (sqx / A) ** 2, 0.0, None))
+            qx = np.where(special, sqx, qx)
+            qy = np.where(special, sqy, qy)
+    # On the major axis beyond the special region the closest point is the vertex (A, 0).
+    if on_axis.any():
+        qx = np.where(on_axis & ~special, A, qx)
+    if swapped:
+        qx, qy = np.where(swap, qy, qx), np.where(swap, qx, qy)
+    return (qx * np.where(x < 0, -1.0, 1.0)).reshape(shape), (qy * np.where(y < 0, -1.0, 1.0)).reshape(shape)
 
 
-def test_the_closest_point_iteration_equals_the_in_place_one_bit_for_bit():
+def _closest_point_cases():
     rng = np.random.default_rng(11)
     n = 20_000
     x, y = rng.normal(0, 5, n), rng.normal(0, 5, n)
@@ -653,12 +711,43 @@ def test_the_closest_point_iteration_equals_the_in_place_one_bit_for_bit():
     x[3000:3500] *= 1e8
     x[3500:4000], y[3500:4000] = 0, a[3500:4000] * (1 + 1e-7)
     x[4000:4010] = np.nan
+    # near the evolute's cusp on the major axis (x = (a^2 - b^2) / a, Newton on G alone is slow
+    # there), at the vertex of needles (b^2 below a's ulp), near the boundary inside and out
+    k = slice(5000, 6000)
+    b[k] = a[k] * 10 ** rng.uniform(-12, 0, 1000)
+    x[k] = (a[k] ** 2 - b[k] ** 2) / a[k] * (1 + rng.choice([-1, 1], 1000) * 10 ** rng.uniform(-16, 0, 1000))
+    y[k] = b[k] * 10 ** rng.uniform(-16, 0, 1000)
+    k = slice(6000, 6500)
+    b[k] = a[k] * 10 ** rng.uniform(-12, -8, 500)
+    x[k], y[k] = a[k], b[k] * 10 ** rng.uniform(-14, 0, 500)
+    k = slice(6500, 7500)
+    t = rng.uniform(0, 2 * np.pi, 1000)
+    f = 1 + rng.choice([-1, 1], 1000) * 10 ** rng.uniform(-16, -1, 1000)
+    x[k], y[k] = a[k] * np.cos(t) * f, b[k] * np.sin(t) * f
+    return x, y, a, b
+
+
+def test_the_closest_point_iteration_agrees_with_newton_on_f_to_rounding():
+    # Newton on G instead of F stops at a different last bit: the distances agree within a few
+    # ulp (1e-14 of the distance plus 1e-15 of the axes), the points are on the ellipse, and
+    # exactly the same points are NaN
+    x, y, a, b = _closest_point_cases()
     for args in [(x, y, a, b), (x[:300, None], y[:300, None], a[None, :40], b[None, :40]),
-                 (3.0, 0.5, 2.0, 1.0), (x[:50], y[:50], 2.0, 1.0)]:
-        got, want = g._closest_local(*args), _closest_local_in_place(*args)
+                 (3.0, 0.5, 2.0, 1.0), (x[:50], y[:50], 2.0, 1.0), (x[5000:7500], y[5000:7500], a[5000:7500], b[5000:7500])]:
+        got, want = g._closest_local(*args), _closest_local_newton_on_f(*args)
+        px, py, pa, pb = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in args))
         for u, v in zip(got, want):
             assert np.shape(u) == np.shape(v)
-            assert np.array_equal(u, v, equal_nan=True)
+            assert np.array_equal(np.isnan(u), np.isnan(v))
+        ok = ~np.isnan(want[0]) & ~np.isnan(want[1])
+        d_got = np.hypot(px - got[0], py - got[1])[ok]
+        d_want = np.hypot(px - want[0], py - want[1])[ok]
+        axes = np.maximum(pa, pb)[ok]
+        assert np.all(np.abs(d_got - d_want) <= 1e-14 * d_want + 1e-15 * axes)
+        on = (got[0][ok] / pa[ok]) ** 2 + (got[1][ok] / pb[ok]) ** 2 - 1.0
+        assert np.abs(on).max() <= 4e-15
+        # the same quadrant: the sign of each coordinate is the point's
+        assert np.all(got[0][ok] * px[ok] >= 0) and np.all(got[1][ok] * py[ok] >= 0)
 
 
 def test_nearest_distances_of_several_queries_equal_their_own_calls():
