@@ -341,11 +341,19 @@ def _closest_local(x: np.ndarray, y: np.ndarray, a: np.ndarray, b: np.ndarray):
     Exact up to floating point (Eberly, "Distance from a point to an ellipse"): in the first
     quadrant with the major axis along x, the closest point is (A^2 X / (s + D), B^2 Y / s)
     with D = A^2 - B^2 and s > 0 the root of
-    F(s) = (A X / (s + D))^2 + (B Y / s)^2 - 1, convex and decreasing on s > 0.
-    The root is bracketed by [max(B Y, A X - D), hypot(A X, B Y)]; Newton's method from the
-    lower end never overshoots, and a geometric bisection step taken alongside keeps it fast
-    when it starts next to the pole (points near the axis of a thin ellipse). Working in s
-    (Eberly's t plus B^2) rather than t keeps full precision there. Arrays broadcast together.
+    F(s) = (A X / (s + D))^2 + (B Y / s)^2 - 1, convex and decreasing on s > 0, bracketed by
+    [max(B Y, A X - D), hypot(A X, B Y)] (and so by A X + B Y above). Working in s (Eberly's t
+    plus B^2) rather than t keeps full precision near the pole (points near the axis of a thin
+    ellipse).
+
+    The same root solves s = R(s) with R(s) = hypot(A X s / (s + D), B Y), and Newton's method
+    on G(s) = s - R(s), started at the lower end, converges much faster than on F: it is exact
+    for a circle (R constant), nearly so far away, and near the pole G is nearly linear where F
+    grows like 1 / s^2 (5 rounds instead of 10 on the reference workload). G has no fixed
+    convexity, so the iteration is safeguarded (rtsafe): the sign of G at each iterate shrinks
+    the bracket, and a geometric bisection replaces a Newton step that leaves the bracket or
+    fails to halve the step of two rounds before (near the evolute's cusp on the major axis,
+    A X ~ D, Newton alone only doubles or halves s a round). Arrays broadcast together.
     """
     x, y, a, b = (np.asarray(v, dtype=float) for v in (x, y, a, b))
     if not x.shape == y.shape == a.shape == b.shape:  # (np.broadcast_arrays costs ~10 us)
@@ -369,66 +377,80 @@ def _closest_local(x: np.ndarray, y: np.ndarray, a: np.ndarray, b: np.ndarray):
     special = on_axis & (AX <= D)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         lo = np.maximum(BY, AX - D)
-        hi = np.maximum(np.hypot(AX, BY), lo)
+        hi = np.maximum(AX + BY, lo)  # (looser than hypot(A X, B Y), and ~15x cheaper)
         s = lo.copy()
-        # Only the points still iterating are carried (each point's arithmetic is its own, so
-        # the result is the same as iterating all of them in place).
+        # Only the points still iterating are carried (each point's arithmetic is its own).
         act = (~special & (hi > lo)).nonzero()[0]  # (np.flatnonzero without its wrapper)
         if len(act) < len(s):
             lo, hi, s_, ax, by, dd = lo[act], hi[act], s[act], AX[act], BY[act], D[act]
-        else:  # every point iterates (lo, hi and s_ are replaced before anything writes them)
+        else:  # every point iterates (lo and s_ are replaced before anything writes them)
             s_, ax, by, dd = s, AX, BY, D
-        # The round below does the same arithmetic as one expression per quantity, element by
-        # element (the same operands, the same order), with fewer numpy calls: temporaries
-        # updated in place, constants as 0-d arrays (a Python float is converted on every
-        # call), survivors taken by index (cheaper than a boolean mask).
-        one, minus_two, zero, rel, f_tol = (np.array(v) for v in (1.0, -2.0, 0.0, 4e-16, 1e-15))
+        # A X + B Y rounds: a few ulp more keeps hi an upper bound, so that a Newton step landing
+        # on a root at hi (a circle's where A X or B Y is negligible) stays inside the bracket
+        hi = hi * (1.0 + 4e-16)
+        # Temporaries are updated in place and constants are 0-d arrays (a Python float is
+        # converted on every call): the cost is numpy's per-call overhead, not the arithmetic.
+        one, half, tau, resid, close, tiny = (np.array(v) for v in (1.0, 0.5, 1e-9, 5e-16,
+                                                                     1.0 - 4e-16, 1e-300))
         k = len(act)
+        earlier = last = np.full(k, np.inf)  # half the relative steps of two and one rounds ago
         for _ in range(200):
             if not k:
                 break
-            # (sd, g1, g2 and df are this round's own arrays: once read, each holds the next
-            # quantity instead of a new one)
+            # R(s) / s = hypot(g1, g2) with g1 = A X / (s + D), g2 = B Y / s, both <= 1 on the
+            # bracket: no overflow or underflow at any scale, and a sqrt is cheaper than hypot
             sd = s_ + dd
-            g1 = ax / sd
-            g2 = by / s_
-            g1 *= g1
+            g1 = np.divide(ax, sd)
+            g2 = np.divide(by, s_)
             g2 *= g2
-            f = g1 + g2
-            f -= one  # F(s) = (A X / (s + D))^2 + (B Y / s)^2 - 1
-            df = g1 / sd
-            df += np.divide(g2, s_, out=g2)
-            df *= minus_two  # F'(s) = -2 (g1 / (s + D) + g2 / s)
-            # F >= 0 at s (s never passes the root), so s is a lower bound.
-            newton_ok = df < zero
-            newton_ok &= f > zero
-            step = np.divide(f, df, out=sd)
-            newton = np.where(newton_ok, np.subtract(s_, step, out=step), s_)
-            mid = lo * hi
-            np.sqrt(mid, out=mid)
-            m1 = np.add(mid, dd, out=g1)
-            np.divide(ax, m1, out=m1)
-            m1 *= m1
-            m2 = np.divide(by, mid, out=g2)
-            m2 *= m2
-            m1 += m2
-            # F(mid) >= 0: the root is above mid (v - 1 >= 0 exactly when v >= 1: a difference
-            # from 1 never rounds to zero or changes sign)
-            above = m1 >= one
-            lo = np.where(above, np.maximum(lo, mid, out=df), lo)
-            hi = np.where(above, hi, np.minimum(hi, mid, out=g1))
-            s_new = np.maximum(newton, lo, out=newton)
-            np.minimum(s_new, hi, out=s_new)
-            np.maximum(lo, s_new, out=lo)  # lo is np.where's new array, no one else's
-            # done: (s_new - s <= 4e-16 s_new) & (f <= 1e-15) | (hi - lo <= 4e-16 hi)
-            done = np.subtract(s_new, s_, out=df) <= np.multiply(s_new, rel, out=g1)
-            done &= f <= f_tol
-            done |= np.subtract(hi, lo, out=df) <= np.multiply(hi, rel, out=g1)
+            g1 *= g1
+            rho = np.add(g1, g2, out=g2)
+            np.sqrt(rho, out=rho)  # R(s) / s
+            below = rho > one  # R(s) > s: G(s) = s - R(s) < 0, s is below the root
+            lo = np.where(below, s_, lo)
+            hi = np.where(below, hi, s_)
+            g1 *= dd
+            g1 /= sd
+            g1 /= rho  # R'(s) = g1^2 D / ((s + D) R(s) / s)
+            dg = np.subtract(one, g1, out=g1)  # G'(s) = 1 - R'(s), in [0, 1] on the bracket
+            # G' rounds to 0 where s + D rounds to D at the vertex of a needle (B^2 below D's
+            # ulp): where G is 0 there too, s is a root in floating point and h below is 0
+            np.maximum(dg, tiny, out=dg)
+            # Newton's step relative to s: G(s) / (s G'(s)) = (1 - R(s) / s) / G'(s)
+            g = np.subtract(one, rho, out=rho)  # G(s) / s
+            h = np.divide(g, dg, out=dg)
+            newton = np.subtract(one, h, out=sd)
+            newton *= s_
+            np.abs(h, out=h)
+            # |h| <= 1e-9: the step just taken leaves a relative error of order h^2, below
+            # rounding, so the point is done without a round to confirm it
+            converged = h <= tau
+            take = newton >= lo
+            take &= newton <= hi
+            take &= h <= earlier
+            take |= converged
+            if np.count_nonzero(take) == k:
+                s_new = newton
+            else:  # a geometric bisection where Newton leaves the bracket or is slow
+                mid = np.sqrt(lo)  # (sqrt(lo hi) would underflow or overflow at extreme scales)
+                mid *= np.sqrt(hi)
+                # ... unless |G / s| <= 5e-16 (the residual F <= 1e-15): then s solves the
+                # equation to rounding and the root is ill-conditioned (G' tiny, near the
+                # evolute's cusp), where Newton's steps from rounding noise only bounce: s stays
+                noise = np.abs(g, out=g) <= resid
+                noise &= ~take
+                np.copyto(mid, s_, where=noise)
+                converged |= noise
+                s_new = np.where(take, newton, mid)
+            earlier, last = last, np.multiply(h, half, out=h)
+            # or the bracket has closed: hi - lo <= 4e-16 hi
+            done = lo >= np.multiply(hi, close, out=g)
+            done |= converged
             s[act] = s_new
             if np.count_nonzero(done):
                 keep = np.logical_not(done, out=done).nonzero()[0]
                 act, lo, hi, s_ = act[keep], lo[keep], hi[keep], s_new[keep]
-                ax, by, dd = ax[keep], by[keep], dd[keep]
+                ax, by, dd, earlier, last = ax[keep], by[keep], dd[keep], earlier[keep], last[keep]
                 k = len(act)
             else:
                 s_ = s_new
