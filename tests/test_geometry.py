@@ -715,7 +715,8 @@ def _closest_point_cases():
     # there), at the vertex of needles (b^2 below a's ulp), near the boundary inside and out
     k = slice(5000, 6000)
     b[k] = a[k] * 10 ** rng.uniform(-12, 0, 1000)
-    x[k] = (a[k] ** 2 - b[k] ** 2) / a[k] * (1 + rng.choice([-1, 1], 1000) * 10 ** rng.uniform(-16, 0, 1000))
+    off = rng.choice([-1, 1], 1000) * 10 ** rng.uniform(-16, 0, 1000)
+    x[k] = (a[k] ** 2 - b[k] ** 2) / a[k] * (1 + off)
     y[k] = b[k] * 10 ** rng.uniform(-16, 0, 1000)
     k = slice(6000, 6500)
     b[k] = a[k] * 10 ** rng.uniform(-12, -8, 500)
@@ -733,7 +734,8 @@ def test_the_closest_point_iteration_agrees_with_newton_on_f_to_rounding():
     # exactly the same points are NaN
     x, y, a, b = _closest_point_cases()
     for args in [(x, y, a, b), (x[:300, None], y[:300, None], a[None, :40], b[None, :40]),
-                 (3.0, 0.5, 2.0, 1.0), (x[:50], y[:50], 2.0, 1.0), (x[5000:7500], y[5000:7500], a[5000:7500], b[5000:7500])]:
+                 (3.0, 0.5, 2.0, 1.0), (x[:50], y[:50], 2.0, 1.0),
+                 (x[5000:7500], y[5000:7500], a[5000:7500], b[5000:7500])]:
         got, want = g._closest_local(*args), _closest_local_newton_on_f(*args)
         px, py, pa, pb = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in args))
         for u, v in zip(got, want):
