@@ -20,6 +20,7 @@ the world (:func:`bench.metrics.evaluate`), never taken from the planner.
 
 from __future__ import annotations
 
+import gc
 import hashlib
 import json
 import math
@@ -602,7 +603,19 @@ class LocalExecutor:
         if self._auto and self.start_method == "fork" and self._fork_unsafe():
             self._choose("template")  # a thread started, or a planner was imported, since
         self._slots += 1
-        w = _Worker(self.ctx, self._slots, self.registry, self.preload)
+        # A worker forked from this process inherits its objects: frozen at the fork (and thawed
+        # here right after), they are not in any of the worker's garbage collections, whose first
+        # full one would otherwise walk, and copy page by page, all of this process's heap (1.9 s
+        # in a child of a process holding 3 million small lists: a notebook, or pytest after
+        # hundreds of tests). CPython's gc.freeze() documentation recommends it before a fork.
+        freeze = self.ctx.get_start_method() == "fork" and gc.get_freeze_count() == 0
+        if freeze:
+            gc.freeze()
+        try:
+            w = _Worker(self.ctx, self._slots, self.registry, self.preload)
+        finally:
+            if freeze:
+                gc.unfreeze()
         self.workers.append(w)
         return w
 

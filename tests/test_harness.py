@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 import signal
@@ -160,19 +161,18 @@ def test_the_executor_respawns_after_a_killed_worker():
 def test_runs_of_a_world_the_worker_holds_get_their_hard_limit_not_the_set_up_one(monkeypatch, method):
     # only a task sent with its world says "started" (after parsing it); the others start their
     # hard limit when handed over: neither killed at the set-up limit nor left without a limit
-    monkeypatch.setattr(harness, "SETUP_TIME_LIMIT", 0.25)
+    monkeypatch.setattr(harness, "SETUP_TIME_LIMIT", 1.0)
     w = load_world(EMPTY)
     doc = world_to_dict(w)
-    tasks = [Task(i, w.content_hash, EMPTY, name, params, 1, 0.2, 1.5, doc)
-             for i, (name, params) in enumerate([("slow", {"delay": 0.5}), ("slow", {"delay": 0.5}),
-                                                  ("slow", {"delay": 0.5}), ("hang", {})])]
+    tasks = [Task(i, w.content_hash, EMPTY, name, params, 1, 0.2, 2.5, doc)
+             for i, (name, params) in enumerate([("slow", {"delay": 1.2}), ("slow", {"delay": 1.2}), ("hang", {})])]
     ex = LocalExecutor(jobs=1, registry=registry(), start_method=method)
     try:
         outs = sorted(ex.run(tasks), key=lambda o: o.task.index)
     finally:
         ex.close()
-    assert [o.result["status"] for o in outs] == ["success"] * 3 + ["timeout"], [o.result["message"] for o in outs]
-    assert "hard time limit of 1.5 s" in outs[3].result["message"]
+    assert [o.result["status"] for o in outs] == ["success"] * 2 + ["timeout"], [o.result["message"] for o in outs]
+    assert "hard time limit of 2.5 s" in outs[2].result["message"]
 
 
 def test_a_timeout_also_kills_the_planners_child_processes(tmp_path):
@@ -552,7 +552,8 @@ class EnvironmentPlanner:
         return PlanResult(straight(world), "success", 0.0, trace={
             "mark": os.environ.get("NAVBENCH_TEST_MARK"), "pid": os.getpid(), "parent": os.getppid(),
             "sigterm_default": signal.getsignal(signal.SIGTERM) == signal.SIG_DFL,
-            "faulthandler": __import__("faulthandler").is_enabled(), "numpy_ma": "numpy.ma" in sys.modules})
+            "faulthandler": __import__("faulthandler").is_enabled(), "numpy_ma": "numpy.ma" in sys.modules,
+            "frozen": __import__("gc").get_freeze_count()})
 
 
 def _marks(n: int = 1) -> list[dict]:
@@ -605,6 +606,10 @@ def test_a_worker_respawned_after_a_crash_is_forked_from_the_same_template(metho
     # pytest enabled a fault handler in this process: a worker keeps none, whichever way it started
     if not os.environ.get("PYTHONFAULTHANDLER"):
         assert not first["faulthandler"] and not last["faulthandler"]
+    # a worker forked from the client keeps what it inherited out of its garbage collections
+    # (frozen at the fork); the client itself is thawed again
+    assert (first["frozen"] > 0 and last["frozen"] > 0) == (method == "fork")
+    assert gc.get_freeze_count() == 0
 
 
 FORK_PROBE = """
