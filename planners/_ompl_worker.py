@@ -47,10 +47,16 @@ __all__ = [
 # in a second thread that also evaluates the termination condition and the goal. Python code
 # there deadlocks (the solving thread joins that thread while holding the GIL), and no seed
 # could reproduce the schedule, so these planners are driven by _roadmap_solve instead.
-# CPU seconds of the roadmap query per milestone (OMPL's getPlannerData and the search here):
-# 1.4e-5 at 2,400 milestones to 2.4e-5 at 11,000 on u_trap and long_wall (0.2 and 1 s budgets);
-# the roadmap stops growing when the budget left would just pay for the query.
+# The roadmap stops growing when the budget left would just pay for its query (OMPL's
+# getPlannerData and the search here). That query is timed on this machine: once, on the roadmap
+# as it is when it first holds QUERY_CALIBRATION_MILESTONES milestones, and scaled to n
+# milestones as n log n (getPlannerData's ordered maps, the search's heap). Until then, and on a
+# budget too short to reach it, QUERY_COST_PER_MILESTONE CPU seconds a milestone stand in: the
+# query's cost on a slower machine (1.4e-5 at 2,400 milestones to 2.4e-5 at 11,000 on u_trap and
+# long_wall), 2-3 times its cost on a fast one (7.3e-6 to 1.1e-5), where a roadmap stopped by
+# it alone used half its budget.
 QUERY_COST_PER_MILESTONE = 2.5e-5
+QUERY_CALIBRATION_MILESTONES = 1000
 ROADMAP_CHUNK = 200  # termination checks per growing phase (half as many per expanding phase)
 THREADED_PLANNERS = frozenset({"PRM", "PRMstar", "LazyPRM", "LazyPRMstar", "SPARS", "SPARStwo"})
 
@@ -565,6 +571,7 @@ def solve(job: dict) -> dict:
     solver_thread = threading.get_ident()
     state = {"iterations": 0, "next_sample": 0.0}
     progress: list[list[float]] = []
+    query_model: dict[str, float] = {}  # a roadmap query's timing on this machine, once taken
     budget, max_iter = job["budget"], job["iterations"]
     # The budget is CPU time of this (single-threaded) solve: on an idle machine the same as
     # wall time, and on a loaded one it neither cuts a run short nor breaks a seed's
@@ -599,7 +606,7 @@ def solve(job: dict) -> dict:
             return True
         if threaded:
             # Leave the roadmap query its time (OMPL's getPlannerData and the search here).
-            now += QUERY_COST_PER_MILESTONE * planner.milestoneCount()
+            now += _query_cpu_estimate(query_model, planner.milestoneCount())
         return now >= deadline or (max_iter > 0 and state["iterations"] >= max_iter)
 
     setup_time = t_wall - t_setup
@@ -607,7 +614,8 @@ def solve(job: dict) -> dict:
     # The parent watches OMPL's own solve loop; the roadmap's query is navbench's, outside it.
     watched = _watch_page is not None and not threaded
     if threaded:
-        status = _roadmap_solve(ob, og, si, ss, planner, should_stop, checker, start, goal, roadmap)
+        status = _roadmap_solve(ob, og, si, ss, planner, should_stop, checker, start, goal, roadmap,
+                                query_model)
     else:
         if watched:
             _watch_report(1, t0, deadline, t0, 0.0)
@@ -682,7 +690,8 @@ def solve(job: dict) -> dict:
     return _finish(result)
 
 
-def _roadmap_solve(ob, og, si, ss, planner, should_stop, checker, start, goal, timings: dict) -> str:
+def _roadmap_solve(ob, og, si, ss, planner, should_stop, checker, start, goal, timings: dict,
+                   query_model: dict) -> str:
     """PRM and PRM*, reproducibly: OMPL builds the roadmap, the query runs here.
 
     OMPL's PRM::solve grows the roadmap for 2/3 of each period and expands it (random bounces
@@ -693,7 +702,21 @@ def _roadmap_solve(ob, og, si, ss, planner, should_stop, checker, start, goal, t
     the query is PRM's: the start and the goal samples join the roadmap through the same
     connection strategy (the k nearest milestones, k = 10 for PRM and e (1 + 1/d) log n for
     PRM*, edges that pass the exact motion check) and the shortest roadmap path wins.
+
+    After the first phase that leaves QUERY_CALIBRATION_MILESTONES milestones or more, the query
+    runs once on that roadmap to time it (its answer is dropped: the final roadmap holds this
+    one), and ``should_stop`` leaves the final query the time that timing predicts
+    (``query_model``; see _query_cpu_estimate). Counted in milestones, that point is the same
+    for the same seed and iterations, and the query draws no random number (the goal samples
+    are drawn once, before it), so it changes no path.
     """
+    probe = si.allocState()
+    samples = []
+    for _ in range(goal.maxSampleCount()):
+        goal.sampleGoal(probe)
+        samples.append((probe[0], probe[1]))
+    query = [(start[0], start[1])] + [q for q in samples if checker.point_free(*q)]
+    star = type(planner).__name__ == "PRMstar"
     grow = True
     while not should_stop():
         limit = ROADMAP_CHUNK if grow else ROADMAP_CHUNK // 2
@@ -706,14 +729,50 @@ def _roadmap_solve(ob, og, si, ss, planner, should_stop, checker, start, goal, t
         phase = planner.growRoadmapPtc if grow else planner.expandRoadmapPtc
         phase(ob.PlannerTerminationCondition(phase_done))
         grow = not grow
+        if not query_model and planner.milestoneCount() >= QUERY_CALIBRATION_MILESTONES:
+            c_query = time.process_time()
+            n, _ = _roadmap_query(ob, si, planner, checker, query, star, {})
+            query_model.update(milestones=n, cpu_time=time.process_time() - c_query)
+            timings["query_calibration"] = dict(query_model)
 
+    t_query, c_query = time.perf_counter(), time.process_time()
+    timings["query_cpu_estimate"] = _query_cpu_estimate(query_model, planner.milestoneCount())
+    n, chain = _roadmap_query(ob, si, planner, checker, query, star, timings)
+    timings["milestones"] = n
+    if chain is None:
+        return "Timeout"
+    path = og.PathGeometric(si)
+    for x, y in chain:
+        s = si.allocState()
+        s[0], s[1] = x, y
+        path.append(s)
+    ss.getProblemDefinition().addSolutionPath(path)
+    timings["query_time"] = time.perf_counter() - t_query
+    timings["query_cpu_time"] = time.process_time() - c_query
+    return "Exact solution"
+
+
+def _query_cpu_estimate(model: dict, n: int) -> float:
+    """CPU seconds a roadmap query of ``n`` milestones is expected to take on this machine: the
+    timed query's, scaled as n log n, or QUERY_COST_PER_MILESTONE a milestone before it."""
+    if not model:
+        return QUERY_COST_PER_MILESTONE * n
+    nc = max(int(model["milestones"]), 2)
+    n = max(n, 2)
+    return model["cpu_time"] * (n * math.log(n)) / (nc * math.log(nc))
+
+
+def _roadmap_query(ob, si, planner, checker, query, star: bool, timings: dict):
+    """The roadmap's shortest path from ``query[0]`` (the start) to any of ``query[1:]`` (the
+    goal samples): ``(milestones, [(x, y), ...])``, or ``(milestones, None)`` without one."""
     t_query, c_query = time.perf_counter(), time.process_time()
     data = ob.PlannerData(si)
     planner.getPlannerData(data)
     timings["planner_data"] = time.perf_counter() - t_query
     timings["planner_data_cpu"] = time.process_time() - c_query
     n = data.numVertices()
-    timings["milestones"] = n
+    if n == 0:
+        return n, None
     states = [data.getVertex(i).getState() for i in range(n)]
     pts = np.array([(s[0], s[1]) for s in states], dtype=float).reshape(-1, 2)
     edge_lists = [data.getEdges(i) for i in range(n)]
@@ -723,16 +782,7 @@ def _roadmap_solve(ob, og, si, ss, planner, should_stop, checker, start, goal, t
     query_rows: list[int] = []
     query_cols: list[int] = []
     # Query milestones: node n is the start, n + 1 ... the goal samples.
-    samples = []
-    probe = si.allocState()
-    for _ in range(goal.maxSampleCount()):
-        goal.sampleGoal(probe)
-        samples.append((probe[0], probe[1]))
-    query = [(start[0], start[1])] + [q for q in samples if checker.point_free(*q)]
-    if n == 0:
-        return "Timeout"
     # OMPL's connection strategies: KStrategy(10) for PRM, KStarStrategy for PRM* (d = 2).
-    star = type(planner).__name__ == "PRMstar"
     k = math.ceil(math.e * (1.0 + 1.0 / 2.0) * math.log(n + len(query))) if star else 10
     for qi, (qx, qy) in enumerate(query):
         d = np.hypot(pts[:, 0] - qx, pts[:, 1] - qy)
@@ -751,21 +801,13 @@ def _roadmap_solve(ob, og, si, ss, planner, should_stop, checker, start, goal, t
     dist, pred = dijkstra(graph, directed=False, indices=n, return_predecessors=True)
     goals = np.arange(n + 1, m)
     if len(goals) == 0 or not np.isfinite(dist[goals]).any():
-        return "Timeout"
+        return n, None
     best = int(goals[np.argmin(dist[goals])])
     chain = [best]
     while chain[-1] != n:
         chain.append(int(pred[chain[-1]]))
     chain.reverse()
-    path = og.PathGeometric(si)
-    for k in chain:
-        s = si.allocState()
-        s[0], s[1] = allp[k]
-        path.append(s)
-    ss.getProblemDefinition().addSolutionPath(path)
-    timings["query_time"] = time.perf_counter() - t_query
-    timings["query_cpu_time"] = time.process_time() - c_query
-    return "Exact solution"
+    return n, [tuple(allp[i]) for i in chain]
 
 
 def _finish(result: dict) -> dict:

@@ -62,6 +62,10 @@ __all__ = [
 ]
 
 VERSION = "1"
+# The roadmap planners (worker.THREADED_PLANNERS): 2 since their roadmap stops growing by the
+# query's cost timed on the machine, not by a fixed cost per milestone (a larger roadmap in the
+# same budget: a stored run of version 1 is not the same run).
+ROADMAP_VERSION = "2"
 _DESCRIPTIONS = {
     "RRTstar": "RRT* (Karaman & Frazzoli 2011), asymptotically optimal",
     "InformedRRTstar": "Informed RRT* (Gammell et al. 2014): RRT* sampling the ellipse of improvement",
@@ -235,6 +239,7 @@ class PRMPlanner(OMPLPlanner):
     name = "ompl_prm"
     description = "OMPL PRM roadmap, exact cover checks, shortest roadmap path, the whole budget"
     ompl_planner = "PRM"
+    version = ROADMAP_VERSION
 
 
 class DubinsRRTstarPlanner(OMPLPlanner):
@@ -296,4 +301,5 @@ def geometric_planner(planner: str) -> type[OMPLPlanner]:
         "name": f"ompl:{planner}",
         "description": f"{doc}; exact cover checks, path length objective",
         "ompl_planner": planner,
+        "version": ROADMAP_VERSION if planner in worker.THREADED_PLANNERS else VERSION,
     })

@@ -623,11 +623,45 @@ def test_anytime_planners_use_the_whole_budget_by_default(registry, planner):
     assert r.trace["settings"]["iterations"] == 0
     assert r.trace["stopped_by"] == "time" and r.trace["reproducible"] is False
     # CPU seconds of the solve: the budget (checked once per iteration, so a hair over). PRM
-    # stops growing its roadmap when the budget left pays for the query at 2.5e-5 s a milestone
-    # (its cost at 11,000 milestones; a small roadmap's query costs less), so on a short budget
-    # it leaves up to a third of it unused (0.70 measured at 0.2 s; 1.01-1.05 at 1 s).
+    # stops growing its roadmap when the budget left pays for its query, as timed on this
+    # machine (scaled from the roadmap of 1,000 milestones as n log n, which overestimates a
+    # larger roadmap's query a little), so it ends somewhat early by its own estimate, and late
+    # by as much as the estimate falls short; a fixed cost per milestone, the code before,
+    # used 0.52 of this budget on a machine 2-3 times faster than the one it was measured on.
     used = r.trace["solve_cpu_time"] / budget
-    assert used >= (0.6 if planner == "ompl_prm" else 1.0)
+    if planner == "ompl_prm":
+        roadmap = r.trace["roadmap"]
+        assert roadmap["query_calibration"]["milestones"] >= worker.QUERY_CALIBRATION_MILESTONES
+        assert roadmap["milestones"] > roadmap["query_calibration"]["milestones"]
+        assert 0.8 <= used <= 1.1
+    else:
+        assert used >= 1.0
+
+
+def test_the_roadmap_query_estimate_is_the_timed_query_scaled_as_n_log_n():
+    assert worker._query_cpu_estimate({}, 4000) == pytest.approx(worker.QUERY_COST_PER_MILESTONE * 4000)
+    timed = {"milestones": 1000, "cpu_time": 0.008}
+    assert worker._query_cpu_estimate(timed, 1000) == pytest.approx(0.008)
+    assert worker._query_cpu_estimate(timed, 8000) == pytest.approx(0.008 * 8 * math.log(8000) / math.log(1000))
+    assert worker._query_cpu_estimate(timed, 0) >= 0.0
+
+
+@pytest.mark.parametrize("planner", ["ompl_prm", "ompl:PRMstar"])
+def test_timing_the_roadmap_query_changes_no_roadmap_and_no_path(registry, planner, monkeypatch):
+    # An iteration-limited roadmap is reproducible: the timed query on the way (it draws no
+    # random number, the goal samples are drawn before it) must leave the same roadmap and path
+    # as a run that never times it. The solve forks from this process, so the patch reaches it.
+    w = world("u_trap")
+    runs = {}
+    for calibrate in (True, False):
+        if not calibrate:
+            monkeypatch.setattr(worker, "QUERY_CALIBRATION_MILESTONES", 10**9)
+        r = registry.create(planner, w, {"iterations": 3000}).plan(w, seed=1, budget=5.0)
+        assert r.trace["stopped_by"] == "iterations"
+        assert ("query_calibration" in r.trace["roadmap"]) is calibrate
+        runs[calibrate] = r
+    assert runs[True].trace["roadmap"]["milestones"] == runs[False].trace["roadmap"]["milestones"]
+    assert np.array_equal(np.asarray(runs[True].path), np.asarray(runs[False].path))
 
 
 def test_a_failure_says_how_the_run_stopped_and_after_how_long(registry):
@@ -659,3 +693,15 @@ def test_budget_iterations_gives_identical_paths_on_two_runs(tmp_path):
         assert all(r["trace"]["stopped_by"] == "iterations" and r["trace"]["reproducible"] for r in recs)
         paths.append({(r["planner"], r["seed"]): r["path"] for r in recs})
     assert len(paths[0]) == 3 and paths[0] == paths[1]
+
+
+def test_the_roadmap_planners_say_their_roadmap_stops_by_the_timed_query(registry):
+    # Version 2: a stored run of version 1 (a fixed query cost per milestone) is another run.
+    assert registry.get("ompl_prm").version == worker_version_of("PRM") == "2"
+    assert registry.get("ompl:PRMstar").version == "2"
+    assert registry.get("ompl_rrtstar").version == registry.get("ompl:RRTConnect").version == "1"
+
+
+def worker_version_of(name: str) -> str:
+    from planners import ompl_planners
+    return ompl_planners.geometric_planner(name).version
