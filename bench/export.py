@@ -26,7 +26,7 @@ from typing import IO, Any
 
 from bench import __version__
 from bench.errors import NavbenchError
-from bench.record import SCALAR_FIELDS, jsonable
+from bench.record import SCALAR_FIELDS, json_line, jsonable
 
 __all__ = ["FORMATS", "OMPL_STATUS", "ExportError", "export_csv", "export_json", "export_jsonl", "export_ompl_logs",
            "neutralise_formula", "ompl_log", "ompl_log_paths"]
@@ -81,7 +81,7 @@ def export_json(records: Sequence[Mapping], path: str | Path | IO[str]) -> None:
     """A JSON array of run records (paths and traces included), one record per line."""
     with _writing(path) as f:
         f.write("[\n")
-        f.writelines(json.dumps(jsonable(dict(r)), allow_nan=False) + (",\n" if i + 1 < len(records) else "\n") for i, r in enumerate(records))
+        f.writelines(json_line(jsonable(dict(r))) + (",\n" if i + 1 < len(records) else "\n") for i, r in enumerate(records))
         f.write("]\n")
 
 
@@ -89,7 +89,7 @@ def export_jsonl(records: Sequence[Mapping], path: str | Path | IO[str]) -> None
     """JSON Lines: one run record (path and trace included) per line, as ``bench run --format jsonl``
     streams them, so that one reader takes both."""
     with _writing(path) as f:
-        f.writelines(json.dumps(jsonable(dict(r)), allow_nan=False) + "\n" for r in records)
+        f.writelines(json_line(jsonable(dict(r))) + "\n" for r in records)
 
 
 # OWASP's CSV-injection rule: a text cell starting with one of these is a formula to a spreadsheet
