@@ -94,6 +94,27 @@ class RunRecord:
         plain["path"] = jsonable(path) if isinstance(path, np.ndarray) else jsonable([list(p) for p in path])
         return {name: plain[name] for name in _FIELD_NAMES}
 
+    def to_json_line(self) -> str:
+        """``json_line(self.to_dict())``, the same text, without jsonable's walk of a trace that
+        is plain already (a worker makes it so): orjson writes a non-finite float as null, as
+        jsonable makes it None. 0.3 ms a run of model4/dummy_target's 600-point trace."""
+        trace = self.trace
+        if type(trace) is not dict or not plain_types(trace):
+            return json_line(self.to_dict())
+        d = {name: getattr(self, name) for name in _FIELD_NAMES if name not in ("path", "trace")}
+        d["params"] = dict(self.params)
+        d["progress"] = [list(p) for p in self.progress]
+        plain = jsonable(d)
+        plain["trace"] = trace
+        path = self.path
+        plain["path"] = jsonable(path) if isinstance(path, np.ndarray) else jsonable([list(p) for p in path])
+        import orjson
+
+        try:
+            return orjson.dumps({name: plain[name] for name in _FIELD_NAMES}).decode()
+        except TypeError:  # an int beyond 64 bits: the general way
+            return json_line(self.to_dict())
+
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> RunRecord:
         names = {f.name for f in fields(cls)}
@@ -124,6 +145,24 @@ def jsonable(x: Any) -> Any:
     if tolist is not None:
         return jsonable(tolist())
     return str(x)
+
+
+_SCALARS = frozenset({str, int, float, bool, type(None)})
+
+
+def plain_types(x: Any) -> bool:
+    """Whether ``x`` is made of dicts with str keys, lists, tuples and str, int, float, bool and
+    None only (those exact types): then its JSON and ``jsonable(x)``'s are the same values
+    wherever a writer takes it at all (non-finite floats aside, which jsonable makes None)."""
+    if type(x) is dict:
+        for k, v in x.items():
+            if type(k) is not str or (type(v) not in _SCALARS and not plain_types(v)):
+                return False
+        return True
+    if type(x) is list or type(x) is tuple:
+        # a list of numbers (most of a trace) by its set of element types, one C-level pass
+        return set(map(type, x)) <= _SCALARS or all(type(v) in _SCALARS or plain_types(v) for v in x)
+    return type(x) in _SCALARS
 
 
 def json_line(x: Any) -> str:

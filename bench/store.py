@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from bench.errors import NavbenchError as CLIError
-from bench.record import SCALAR_FIELDS, RunRecord, jsonable
+from bench.record import SCALAR_FIELDS, RunRecord, json_line, jsonable, plain_types
 
 __all__ = [
     "DEFAULT_DB",
@@ -128,33 +128,15 @@ def encode_path(path: Any) -> tuple[int, int, bytes]:
     return int(p.shape[1]), int(p.shape[0]), zlib.compress(np.ascontiguousarray(p).tobytes(), PATH_LEVEL)
 
 
-_SCALARS = frozenset({str, int, float, bool, type(None)})
-
-
-def _str_keys(x: Any) -> bool:
-    """Whether every mapping inside ``x`` (through dicts, lists and tuples) is a plain dict with
-    str keys: then the JSON of ``x`` and of ``jsonable(x)`` can differ only where json.dumps
-    refuses (a non-finite float, a numpy value, another mapping type)."""
-    if type(x) is dict:
-        for k, v in x.items():
-            if type(k) is not str or (type(v) not in _SCALARS and not _str_keys(v)):
-                return False
-        return True
-    if isinstance(x, (list, tuple)):
-        # a list of numbers (most of a trace) by its set of element types, one C-level pass
-        return set(map(type, x)) <= _SCALARS or all(type(v) in _SCALARS or _str_keys(v) for v in x)
-    return not isinstance(x, Mapping)  # a dict subclass or another mapping: jsonable converts it
-
-
 def json_text(x: Any) -> str:
-    """``json.dumps(jsonable(x))``, without building the plain copy when ``x`` is plain already
+    """``json_line(jsonable(x))``, without building the plain copy when ``x`` is plain already
     (as a run's trace from a worker is: the worker made it plain): the same text either way."""
-    if _str_keys(x):
+    if plain_types(x):
         try:
-            return json.dumps(x, allow_nan=False)
-        except (TypeError, ValueError):  # a numpy value, a non-finite float: jsonable's turn
+            return json_line(x)
+        except ValueError:  # a non-finite float beside an int beyond 64 bits: jsonable's turn
             pass
-    return json.dumps(jsonable(x))
+    return json_line(jsonable(x))
 
 
 def decode_path(dims: int, points: int, blob: bytes) -> list[list[float]]:

@@ -1,14 +1,17 @@
-"""bench.record: the JSON text of a run record (json_line)."""
+"""bench.record: the JSON text of a run record (json_line, plain_types, RunRecord.to_json_line)."""
 
 from __future__ import annotations
 
+import collections
+import dataclasses
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from bench.record import json_line, jsonable
+from bench.record import RunRecord, json_line, jsonable, plain_types
 
 
 def _floats(n: int = 20000) -> list[float]:
@@ -46,3 +49,36 @@ def test_a_json_line_refuses_what_is_not_plain_json():
         json_line({"x": object()})
     with pytest.raises(TypeError):
         json_line({"k": {1, 2}})
+
+
+def test_plain_types_are_exact_json_types_only():
+    assert plain_types({"a": [1, 2.5, None, True, "s", (1.0, [2])], "b": {"c": []}})
+    assert plain_types([]) and plain_types("s") and plain_types(None)
+    for x in ({1: "a"}, {"a": np.float64(1.0)}, [np.int64(1)], {"a": {"b": [1, object()]}},
+              collections.OrderedDict(a=1), {"a": Path("p")}, [["x", b"bytes"]]):
+        assert not plain_types(x), x
+
+
+def _record(**changes) -> RunRecord:
+    base = {name: f.default for name, f in RunRecord.__dataclass_fields__.items()
+            if f.default is not dataclasses.MISSING}
+    base.update(world="model4", world_hash="h", planner="dummy_target", planner_config_hash="c", seed=1,
+                status="success", path=np.array([[0.0, 1.0, 0.5], [2.0, 3.0, -0.25]]),
+                trace={"n": 3, "xs": [0.1, 1e-07, float("nan")], "deep": {"k": [[1, 2], (3, 4)]}},
+                params={"step": 0.1}, progress=((0.0, 1.5), (0.5, float("inf"))))
+    base.update(changes)
+    return RunRecord(**{k: v for k, v in base.items() if k in RunRecord.__dataclass_fields__})
+
+
+@pytest.mark.parametrize("trace", [
+    {"n": 3, "xs": [0.1, 1e-07, float("nan")], "deep": {"k": [[1, 2], (3, 4)]}},  # plain: the fast way
+    {"np": np.float64(2.5), "arr": np.arange(3)},  # numpy inside: to_dict's way
+    {"big": 2 ** 70, "x": [1.5]},  # beyond orjson
+    {},
+])
+def test_a_records_json_line_is_that_of_its_plain_dict(trace):
+    rec = _record(trace=trace)
+    assert rec.to_json_line() == json_line(rec.to_dict())
+    assert json.loads(rec.to_json_line()) == json.loads(json.dumps(rec.to_dict()))
+    tupled = _record(trace=trace, path=((0.0, 1.0), (2.0, 3.0)))
+    assert tupled.to_json_line() == json_line(tupled.to_dict())

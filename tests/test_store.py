@@ -234,7 +234,7 @@ def test_json_text_is_the_text_of_the_plain_copy():
     import collections
     import json
 
-    from bench.record import jsonable
+    from bench.record import json_line, jsonable
     from bench.store import json_text
 
     cases = [
@@ -245,11 +245,14 @@ def test_json_text_is_the_text_of_the_plain_copy():
         {"nested": [{"k": {False: 0}}]},
         collections.OrderedDict([(1, "x")]),
         {"f64": np.float64(2.5), "t": (1, (2, {"x": np.nan}))},
+        {"plain nan": [1.0, float("nan")], "big": 2 ** 70},  # orjson refuses the int, json the nan
+        {"when": __import__("datetime").date(2026, 12, 24)},  # orjson would spell it otherwise
         [],
         "text",
     ]
     for x in cases:
-        assert json_text(x) == json.dumps(jsonable(x)), x
+        assert json_text(x) == json_line(jsonable(x)), x
+        assert json.loads(json_text(x)) == json.loads(json.dumps(jsonable(x))), x
 
 
 def test_a_trace_round_trips_through_the_store_as_its_plain_copy(tmp_path):

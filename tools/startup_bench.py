@@ -22,7 +22,7 @@ Measures, as whole processes (``python -m bench run``, wall seconds, medians ove
 Usage::
 
     git worktree add /tmp/navbench-main main      # the code to compare with
-    python tools/startup_bench.py --before /tmp/navbench-main [--rounds 5] [--only startup,dask]
+    python tools/startup_bench.py --before /tmp/navbench-main [--rounds 5] [--only startup,dask] [--json rounds.json]
 
 Each round runs "before" and "after" back to back, so that both see the same machine load;
 the load average is printed with the figures. Without ``--before`` only this checkout is
@@ -167,6 +167,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--bytecode", action="store_true",
                         help="cache compiled bytecode (as an installed package has it), even under "
                              "PYTHONDONTWRITEBYTECODE")
+    parser.add_argument("--json", type=Path, default=None,
+                        help="also write every round's figures and load averages to this JSON file")
     args = parser.parse_args(argv)
     chosen = [m.strip() for m in args.only.split(",") if m.strip()]
     unknown = [m for m in chosen if m not in MEASURES]
@@ -189,6 +191,9 @@ def main(argv: list[str] | None = None) -> int:
                 loads.append(os.getloadavg()[0])
             print(f"round {r + 1}/{args.rounds} done (load average {loads[-1]:.2f})", file=sys.stderr)
     keys = list(dict.fromkeys(k for s in figures.values() for k in s))
+    if args.json is not None:
+        args.json.write_text(json.dumps({"rounds": args.rounds, "load_averages": loads, "figures": figures,
+                                         "bytecode": args.bytecode}, indent=1) + "\n")
     bytecode = "cached" if args.bytecode or not os.environ.get("PYTHONDONTWRITEBYTECODE") else "not written"
     print(f"medians over {args.rounds} rounds; load average {min(loads):.2f}..{max(loads):.2f} "
           f"(median {statistics.median(loads):.2f}), {os.cpu_count()} CPUs; bytecode {bytecode}")

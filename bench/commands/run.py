@@ -94,13 +94,12 @@ def _run(args, registry, exp, db) -> int:
 
 def _run_to(args, registry, exp, db, progress, out) -> int:
     from bench.harness import run_experiment
-    from bench.record import json_line
     from bench.store import load_worlds
     from bench.table import has_paper_rows, legend, tables
 
     def on_record(rec) -> None:
         if args.format == "jsonl":
-            out.write(json_line(rec.to_dict()) + "\n")
+            out.write(rec.to_json_line() + "\n")
             out.flush()
         progress.update(rec)
 
