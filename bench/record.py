@@ -83,37 +83,35 @@ class RunRecord:
     progress: tuple = ()  # anytime progress: [[time_s, best_cost], ...]
 
     def to_dict(self) -> dict[str, Any]:
-        # A shallow dict: jsonable builds new containers anyway, so deep-copying every field
-        # first (dataclasses.asdict) only doubled the work; a numpy path becomes lists in one
-        # tolist() call instead of one jsonable call per coordinate.
-        d = {name: getattr(self, name) for name in _FIELD_NAMES if name != "path"}
-        d["params"] = dict(self.params)
-        d["progress"] = [list(p) for p in self.progress]
-        plain = jsonable(d)
-        path = self.path
-        plain["path"] = jsonable(path) if isinstance(path, np.ndarray) else jsonable([list(p) for p in path])
-        return {name: plain[name] for name in _FIELD_NAMES}
+        return self._plain(trace_as_is=False)
 
     def to_json_line(self) -> str:
         """``json_line(self.to_dict())``, the same text, without jsonable's walk of a trace that
         is plain already (a worker makes it so): orjson writes a non-finite float as null, as
         jsonable makes it None. 0.3 ms a run of model4/dummy_target's 600-point trace."""
-        trace = self.trace
-        if type(trace) is not dict or not plain_types(trace):
-            return json_line(self.to_dict())
-        d = {name: getattr(self, name) for name in _FIELD_NAMES if name not in ("path", "trace")}
+        if type(self.trace) is dict and plain_types(self.trace):
+            import orjson
+
+            try:
+                return orjson.dumps(self._plain(trace_as_is=True)).decode()
+            except TypeError:  # an int beyond 64 bits: the general way
+                pass
+        return json_line(self.to_dict())
+
+    def _plain(self, trace_as_is: bool) -> dict[str, Any]:
+        # A shallow dict: jsonable builds new containers anyway, so deep-copying every field
+        # first (dataclasses.asdict) only doubled the work; a numpy path becomes lists in one
+        # tolist() call instead of one jsonable call per coordinate.
+        skip = ("path", "trace") if trace_as_is else ("path",)
+        d = {name: getattr(self, name) for name in _FIELD_NAMES if name not in skip}
         d["params"] = dict(self.params)
         d["progress"] = [list(p) for p in self.progress]
         plain = jsonable(d)
-        plain["trace"] = trace
+        if trace_as_is:
+            plain["trace"] = self.trace
         path = self.path
         plain["path"] = jsonable(path) if isinstance(path, np.ndarray) else jsonable([list(p) for p in path])
-        import orjson
-
-        try:
-            return orjson.dumps({name: plain[name] for name in _FIELD_NAMES}).decode()
-        except TypeError:  # an int beyond 64 bits: the general way
-            return json_line(self.to_dict())
+        return {name: plain[name] for name in _FIELD_NAMES}
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any]) -> RunRecord:
