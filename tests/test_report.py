@@ -733,7 +733,47 @@ def test_committed_paper_report_is_what_the_command_produces(tmp_path):
     subprocess.run([*bench, "report", str(db), "-o", str(out)], check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
     fresh, committed = comparable(digest(out.read_text(encoding="utf-8")),
                                   digest(PAPER_HTML.read_text(encoding="utf-8")))
-    assert fresh == committed
+    assert differences(fresh, committed) == []
+
+
+# Numbers of deterministic runs agree to this, relative, across machines: the same code and
+# libraries round a few last bits differently on another CPU (numpy's SIMD paths: AVX-512 or
+# not), and an ill-conditioned metric amplifies that, as the maximum curvature of a path whose
+# vertices come close to a straight line does (model3's dummy_target: 232271.998258 on one
+# 2-core AMD EPYC, 232271.998255 on another, 1.3e-11 apart, its length equal to 12 digits).
+NUMBER_RTOL = 1e-9
+
+
+def differences(a, b, where: str = "") -> list[str]:
+    """Where two digests differ: equal strings, equal structure, and numbers (the report's
+    data-v values) within NUMBER_RTOL of each other."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        if a.keys() != b.keys():
+            return [f"{where}: keys {sorted(a)} != {sorted(b)}"]
+        return [d for k in a for d in differences(a[k], b[k], f"{where}.{k}")]
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return [f"{where}: {len(a)} items != {len(b)}"]
+        return [d for i, (x, y) in enumerate(zip(a, b)) for d in differences(x, y, f"{where}[{i}]")]
+    if a == b:
+        return []
+    try:
+        x, y = float(a), float(b)
+    except (TypeError, ValueError):
+        return [f"{where}: {a!r} != {b!r}"]
+    return [] if math.isclose(x, y, rel_tol=NUMBER_RTOL, abs_tol=0.0) else [f"{where}: {a!r} != {b!r}"]
+
+
+def test_differences_takes_numbers_to_their_last_bits_and_nothing_else():
+    d = {"title": "t", "worlds": [{"rows": [{"label": "p", "values": ["", "232271.998258", "52.1"]}]}]}
+    same = {"title": "t", "worlds": [{"rows": [{"label": "p", "values": ["", "232271.998255", "52.1"]}]}]}
+    assert differences(d, same) == []
+    off = {"title": "t", "worlds": [{"rows": [{"label": "p", "values": ["", "232271.9985", "52.1"]}]}]}
+    assert differences(d, off) == [".worlds[0].rows[0].values[1]: '232271.998258' != '232271.9985'"]
+    assert differences(d, {**d, "title": "u"}) == [".title: 't' != 'u'"]
+    assert differences({"v": ["0", "1e-300"]}, {"v": ["0", "0"]}) != []  # no absolute slack
+    assert differences({"v": ["1.5"]}, {"v": ["1.5", "2"]}) != []
+    assert differences({"v": "nan"}, {"v": "nan"}) == [] and differences({"v": "x"}, {"v": "y"}) != []
 
 
 # ----------------------------------------------------------------------------- ranking by correctness
