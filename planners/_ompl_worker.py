@@ -14,6 +14,7 @@ how the parent holds the world.
 from __future__ import annotations
 
 import ctypes
+import gc
 import itertools
 import math
 import mmap
@@ -571,7 +572,7 @@ def solve(job: dict) -> dict:
     solver_thread = threading.get_ident()
     state = {"iterations": 0, "next_sample": 0.0}
     progress: list[list[float]] = []
-    query_model: dict[str, float] = {}  # a roadmap query's timing on this machine, once taken
+    query_model: dict[str, Any] = {}  # a roadmap query's timing on this machine, once taken
     budget, max_iter = job["budget"], job["iterations"]
     # The budget is CPU time of this (single-threaded) solve: on an idle machine the same as
     # wall time, and on a loaded one it neither cuts a run short nor breaks a seed's
@@ -731,8 +732,11 @@ def _roadmap_solve(ob, og, si, ss, planner, should_stop, checker, start, goal, t
         grow = not grow
         if not query_model and planner.milestoneCount() >= QUERY_CALIBRATION_MILESTONES:
             c_query = time.process_time()
-            n, _ = _roadmap_query(ob, si, planner, checker, query, star, {})
-            query_model.update(milestones=n, cpu_time=time.process_time() - c_query)
+            parts: dict[str, Any] = {}
+            n, _ = _roadmap_query(ob, si, planner, checker, query, star, parts)
+            query_model.update(milestones=n, cpu_time=time.process_time() - c_query,
+                               connect_cpu_time=parts.get("connect_cpu_time", 0.0), k=parts.get("connect_k", 10),
+                               star=star)
             timings["query_calibration"] = dict(query_model)
 
     t_query, c_query = time.perf_counter(), time.process_time()
@@ -753,13 +757,21 @@ def _roadmap_solve(ob, og, si, ss, planner, should_stop, checker, start, goal, t
 
 
 def _query_cpu_estimate(model: dict, n: int) -> float:
-    """CPU seconds a roadmap query of ``n`` milestones is expected to take on this machine: the
-    timed query's, scaled as n log n, or QUERY_COST_PER_MILESTONE a milestone before it."""
+    """CPU seconds a roadmap query of ``n`` milestones is expected to take on this machine, or
+    QUERY_COST_PER_MILESTONE a milestone before the query was timed. Of the timed query, the
+    exact checks of the start's and the goal samples' connections cost what the covers make
+    them cost, whatever the roadmap's size: they scale with the connections tried (k: 10 for
+    PRM, e (1 + 1/d) log n for PRM*); the rest (reading the roadmap, the search) scales as
+    n log n. (Scaled whole, a query whose checks are dear in a cluttered world was
+    overestimated 4 times at 14,000 milestones, and the roadmap stopped at 0.57 of its budget.)"""
     if not model:
         return QUERY_COST_PER_MILESTONE * n
     nc = max(int(model["milestones"]), 2)
     n = max(n, 2)
-    return model["cpu_time"] * (n * math.log(n)) / (nc * math.log(nc))
+    connect = float(model.get("connect_cpu_time", 0.0))
+    k = math.ceil(math.e * 1.5 * math.log(n)) if model.get("star") else 10
+    rest = max(model["cpu_time"] - connect, 0.0)
+    return connect * k / max(int(model.get("k", 10)), 1) + rest * (n * math.log(n)) / (nc * math.log(nc))
 
 
 def _roadmap_query(ob, si, planner, checker, query, star: bool, timings: dict):
@@ -784,13 +796,20 @@ def _roadmap_query(ob, si, planner, checker, query, star: bool, timings: dict):
     # Query milestones: node n is the start, n + 1 ... the goal samples.
     # OMPL's connection strategies: KStrategy(10) for PRM, KStarStrategy for PRM* (d = 2).
     k = math.ceil(math.e * (1.0 + 1.0 / 2.0) * math.log(n + len(query))) if star else 10
+    tries = []
     for qi, (qx, qy) in enumerate(query):
         d = np.hypot(pts[:, 0] - qx, pts[:, 1] - qy)
         near = np.argpartition(d, k)[:k] if n > k else np.arange(n)
-        for j in near[np.argsort(d[near])]:
-            if checker.segment_free(qx, qy, pts[j, 0], pts[j, 1]):
-                query_rows += [n + qi, int(j)]
-                query_cols += [int(j), n + qi]
+        tries += [(qi, qx, qy, int(j)) for j in near[np.argsort(d[near])]]
+    # The exact checks of the k connections a query milestone tries: their cost is the covers',
+    # not the roadmap's (see _query_cpu_estimate).
+    c_connect = time.process_time()
+    for qi, qx, qy, j in tries:
+        if checker.segment_free(qx, qy, pts[j, 0], pts[j, 1]):
+            query_rows += [n + qi, j]
+            query_cols += [j, n + qi]
+    timings["connect_cpu_time"] = time.process_time() - c_connect
+    timings["connect_k"] = k
     allp = np.vstack([pts, np.array(query)])
     rows_a = np.concatenate([rows, np.array(query_rows, dtype=int)])
     cols_a = np.concatenate([cols, np.array(query_cols, dtype=int)])
@@ -1036,8 +1055,13 @@ def _run_forked(job: dict, timeout: float) -> dict:
             faulthandler.enable(file=err, all_threads=True)
             faulthandler.dump_traceback_later(max(1.0, STARVED_LIMIT * timeout - 1.0), exit=True, file=err)
             _watch_page = page
+            # The objects inherited from the parent (its modules, the world) live as long as
+            # this child: frozen, a full garbage collection during the solve need not walk them.
+            gc.freeze()
             try:
-                payload = pickle.dumps(solve(job), protocol=pickle.HIGHEST_PROTOCOL)
+                result = solve(job)
+                result["frozen_objects"] = gc.get_freeze_count()
+                payload = pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL)
             except BaseException as e:  # noqa: BLE001 - report, do not raise into the parent's stack
                 payload = pickle.dumps({"seed_applied": True, "error": f"{type(e).__name__}: {e}"})
             data = struct.pack("<Q", len(payload)) + payload

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 import re
@@ -279,6 +280,16 @@ def test_an_exception_in_the_child_is_an_error_with_its_message(registry, monkey
     w = world("empty")
     r = registry.create("ompl_prm", w).plan(w, seed=1, budget=0.2)
     assert r.status == "error" and "RuntimeError: no such thing" in r.message
+
+
+def test_a_solve_runs_with_the_objects_it_inherited_frozen():
+    # A full garbage collection in the child would otherwise walk everything the parent holds
+    # (16-18 ms on this process's heap, once within a PRM query of 2,500 milestones: twice
+    # the query's own time, and what the roadmap's timed estimate cannot foresee).
+    w = world("empty")
+    result = worker.run_job(ompl_planners.RRTstarPlanner()._job(w, 1, 0.05))
+    assert result["frozen_objects"] > 1000
+    assert gc.get_freeze_count() == 0  # the parent is not frozen by it
 
 
 def test_a_hung_solve_is_stopped(monkeypatch):
@@ -638,12 +649,18 @@ def test_anytime_planners_use_the_whole_budget_by_default(registry, planner):
         assert used >= 1.0
 
 
-def test_the_roadmap_query_estimate_is_the_timed_query_scaled_as_n_log_n():
+def test_the_roadmap_query_estimate_is_the_timed_query_scaled_as_n_log_n_but_its_connections():
     assert worker._query_cpu_estimate({}, 4000) == pytest.approx(worker.QUERY_COST_PER_MILESTONE * 4000)
     timed = {"milestones": 1000, "cpu_time": 0.008}
     assert worker._query_cpu_estimate(timed, 1000) == pytest.approx(0.008)
     assert worker._query_cpu_estimate(timed, 8000) == pytest.approx(0.008 * 8 * math.log(8000) / math.log(1000))
     assert worker._query_cpu_estimate(timed, 0) >= 0.0
+    # the connections' exact checks cost the same on any roadmap; the rest scales as n log n
+    dear = {"milestones": 1000, "cpu_time": 0.03, "connect_cpu_time": 0.02, "k": 10}
+    assert worker._query_cpu_estimate(dear, 8000) == pytest.approx(0.02 + 0.01 * 8 * math.log(8000) / math.log(1000))
+    star = {**dear, "k": 29, "star": True}  # PRM*: k = ceil(e 1.5 ln n) connections a milestone
+    k = math.ceil(math.e * 1.5 * math.log(8000))
+    assert worker._query_cpu_estimate(star, 8000) == pytest.approx(0.02 * k / 29 + 0.01 * 8 * math.log(8000) / math.log(1000))
 
 
 @pytest.mark.parametrize("planner", ["ompl_prm", "ompl:PRMstar"])
