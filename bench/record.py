@@ -90,11 +90,9 @@ class RunRecord:
         is plain already (a worker makes it so): orjson writes a non-finite float as null, as
         jsonable makes it None. 0.3 ms a run of model4/dummy_target's 600-point trace."""
         if type(self.trace) is dict and plain_types(self.trace):
-            import orjson
-
             try:
-                return orjson.dumps(self._plain(trace_as_is=True)).decode()
-            except TypeError:  # an int beyond 64 bits: the general way
+                return json_line(self._plain(trace_as_is=True))
+            except ValueError:  # a non-finite float beside an int beyond 64 bits: the general way
                 pass
         return json_line(self.to_dict())
 
