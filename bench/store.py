@@ -504,16 +504,12 @@ def _records(con: sqlite3.Connection, where: str = "", args: Iterable = (), blob
     # read-only copy) reads that field as NULL, which the record takes as the field's default.
     have = {r[1] for r in con.execute("PRAGMA table_info(runs)")}
     selected = ", ".join(f"runs.{c}" if c in have else f"NULL AS {c}" for c in cols)
-    if blobs:
-        q = (f"SELECT runs.id, {selected}, planner_configs.params, "
-             f"paths.dims, paths.points, paths.data, traces.data FROM runs "
-             f"LEFT JOIN planner_configs ON planner_configs.hash = runs.planner_config_hash "
-             f"LEFT JOIN paths ON paths.run_id = runs.id LEFT JOIN traces ON traces.run_id = runs.id "
-             f"{where} ORDER BY runs.id")
-    else:
-        q = (f"SELECT runs.id, {selected}, planner_configs.params, NULL, NULL, NULL, NULL FROM runs "
-             f"LEFT JOIN planner_configs ON planner_configs.hash = runs.planner_config_hash "
-             f"{where} ORDER BY runs.id")
+    blob_cols, blob_joins = (("paths.dims, paths.points, paths.data, traces.data",
+                              "LEFT JOIN paths ON paths.run_id = runs.id LEFT JOIN traces ON traces.run_id = runs.id ")
+                             if blobs else ("NULL, NULL, NULL, NULL", ""))
+    q = (f"SELECT runs.id, {selected}, planner_configs.params, {blob_cols} FROM runs "
+         f"LEFT JOIN planner_configs ON planner_configs.hash = runs.planner_config_hash "
+         f"{blob_joins}{where} ORDER BY runs.id")
     progress: dict[int, list] = {}
     if blobs:
         for rid, t, v in con.execute(f"SELECT run_id, time, best_cost FROM progress WHERE run_id IN "
