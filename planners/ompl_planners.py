@@ -115,6 +115,11 @@ class OMPLPlanner:
     defaults: ClassVar[Mapping[str, Any]] = {"simplify": False, "iterations": 0}
     ranges: ClassVar[Mapping[str, Any]] = {"iterations": (0, None)}
 
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        super().__init_subclass__(**kwargs)
+        if "version" not in cls.__dict__:  # the roadmap planners by one rule, named or ompl:NAME
+            cls.version = ROADMAP_VERSION if cls.ompl_planner in worker.THREADED_PLANNERS else VERSION
+
     def __init__(self, **params: Any) -> None:
         self.params = resolve_params(self.name, self.defaults, params)
         if not self.params["iterations"] >= 0:
@@ -239,7 +244,6 @@ class PRMPlanner(OMPLPlanner):
     name = "ompl_prm"
     description = "OMPL PRM roadmap, exact cover checks, shortest roadmap path, the whole budget"
     ompl_planner = "PRM"
-    version = ROADMAP_VERSION
 
 
 class DubinsRRTstarPlanner(OMPLPlanner):
@@ -301,5 +305,4 @@ def geometric_planner(planner: str) -> type[OMPLPlanner]:
         "name": f"ompl:{planner}",
         "description": f"{doc}; exact cover checks, path length objective",
         "ompl_planner": planner,
-        "version": ROADMAP_VERSION if planner in worker.THREADED_PLANNERS else VERSION,
     })

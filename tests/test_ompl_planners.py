@@ -714,11 +714,6 @@ def test_budget_iterations_gives_identical_paths_on_two_runs(tmp_path):
 
 def test_the_roadmap_planners_say_their_roadmap_stops_by_the_timed_query(registry):
     # Version 2: a stored run of version 1 (a fixed query cost per milestone) is another run.
-    assert registry.get("ompl_prm").version == worker_version_of("PRM") == "2"
+    assert registry.get("ompl_prm").version == registry.get("ompl:PRM").version == "2"
     assert registry.get("ompl:PRMstar").version == "2"
     assert registry.get("ompl_rrtstar").version == registry.get("ompl:RRTConnect").version == "1"
-
-
-def worker_version_of(name: str) -> str:
-    from planners import ompl_planners
-    return ompl_planners.geometric_planner(name).version
