@@ -769,9 +769,15 @@ def _query_cpu_estimate(model: dict, n: int) -> float:
     nc = max(int(model["milestones"]), 2)
     n = max(n, 2)
     connect = float(model.get("connect_cpu_time", 0.0))
-    k = math.ceil(math.e * 1.5 * math.log(n)) if model.get("star") else 10
+    k = _connections(n, bool(model.get("star")))
     rest = max(model["cpu_time"] - connect, 0.0)
     return connect * k / max(int(model.get("k", 10)), 1) + rest * (n * math.log(n)) / (nc * math.log(nc))
+
+
+def _connections(n: int, star: bool) -> int:
+    """The milestones a new one tries to connect to in a roadmap of ``n``: OMPL's KStrategy(10)
+    for PRM, KStarStrategy's e (1 + 1/d) log n for PRM* (d = 2)."""
+    return math.ceil(math.e * (1.0 + 1.0 / 2.0) * math.log(n)) if star else 10
 
 
 def _roadmap_query(ob, si, planner, checker, query, star: bool, timings: dict):
@@ -794,8 +800,7 @@ def _roadmap_query(ob, si, planner, checker, query, star: bool, timings: dict):
     query_rows: list[int] = []
     query_cols: list[int] = []
     # Query milestones: node n is the start, n + 1 ... the goal samples.
-    # OMPL's connection strategies: KStrategy(10) for PRM, KStarStrategy for PRM* (d = 2).
-    k = math.ceil(math.e * (1.0 + 1.0 / 2.0) * math.log(n + len(query))) if star else 10
+    k = _connections(n + len(query), star)
     tries = []
     for qi, (qx, qy) in enumerate(query):
         d = np.hypot(pts[:, 0] - qx, pts[:, 1] - qy)
@@ -1059,9 +1064,7 @@ def _run_forked(job: dict, timeout: float) -> dict:
             # this child: frozen, a full garbage collection during the solve need not walk them.
             gc.freeze()
             try:
-                result = solve(job)
-                result["frozen_objects"] = gc.get_freeze_count()
-                payload = pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL)
+                payload = pickle.dumps(solve(job), protocol=pickle.HIGHEST_PROTOCOL)
             except BaseException as e:  # noqa: BLE001 - report, do not raise into the parent's stack
                 payload = pickle.dumps({"seed_applied": True, "error": f"{type(e).__name__}: {e}"})
             data = struct.pack("<Q", len(payload)) + payload

@@ -282,10 +282,11 @@ def test_an_exception_in_the_child_is_an_error_with_its_message(registry, monkey
     assert r.status == "error" and "RuntimeError: no such thing" in r.message
 
 
-def test_a_solve_runs_with_the_objects_it_inherited_frozen():
+def test_a_solve_runs_with_the_objects_it_inherited_frozen(monkeypatch):
     # A full garbage collection in the child would otherwise walk everything the parent holds
     # (16-18 ms on this process's heap, once within a PRM query of 2,500 milestones: twice
     # the query's own time, and what the roadmap's timed estimate cannot foresee).
+    monkeypatch.setattr(worker, "solve", lambda job: {"seed_applied": True, "frozen_objects": gc.get_freeze_count()})
     w = world("empty")
     result = worker.run_job(ompl_planners.RRTstarPlanner()._job(w, 1, 0.05))
     assert result["frozen_objects"] > 1000
