@@ -69,7 +69,9 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from bench import geometry, tangents
+# bench.freespace (shapely) with the module, not in the first plan(): a worker imports a planner's
+# module before any run's clock starts, so no run's planning time holds the import (some 20 ms)
+from bench import freespace, geometry, tangents
 from bench.geometry import Ellipses
 from bench.metrics import collision_tol
 from bench.planner import ParamError, PlanResult
@@ -571,8 +573,6 @@ class OptimalPlanner:
         # Unreachable goals are proved from the free space's components before any graph (issue 17);
         # the proof stops undecided at the budget's end, and the plan with it.
         if self.prove_unreachable:
-            from bench import freespace  # shapely, imported when a plan needs it
-
             proof = freespace.prove(world, tol, only_unreachable=True, deadline=t0 + float(budget))
             if proof.reachable is False:
                 return PlanResult(start[None, :].copy(), "no_solution", time.perf_counter() - t0,

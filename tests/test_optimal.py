@@ -422,6 +422,28 @@ def test_deterministic_and_registered():
     assert a.trace == b.trace
 
 
+def test_first_plan_imports_nothing():
+    """A worker imports a planner's module before any run's clock starts, so what plan() needs
+    must come with the module: the first plan in a fresh process, on a world the unreachability
+    proof decides (enclosed_goal: shapely) and on one the search solves (u_trap), imports no
+    module. (shapely came with the first plan before, some 20 ms of its planning time.)"""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from bench.world import load_world\n"
+        "from planners.optimal import OptimalPlanner\n"
+        f"worlds = [load_world(p) for p in {[str(CLASSIC / n) for n in ('enclosed_goal.json', 'u_trap.json')]!r}]\n"
+        "before = set(sys.modules)\n"
+        "status = [OptimalPlanner().plan(w, seed=1, budget=30.0).status for w in worlds]\n"
+        "print(status, sorted(set(sys.modules) - before))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).resolve().parents[1],
+                         capture_output=True, text=True, timeout=120, check=True).stdout.strip()
+    assert out == "['no_solution', 'success'] []", out
+
+
 def test_many_obstacles_scale():
     """A hundred random covers: still solved and collision-free (the STRtree path is exercised)."""
     rng = np.random.default_rng(5)
