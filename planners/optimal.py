@@ -70,7 +70,7 @@ from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 # bench.freespace (shapely) with the module, not in the first plan(): a worker imports a planner's
-# module before any run's clock starts, so no run's planning time holds the import (some 20 ms)
+# module before any run's clock starts, so no run's planning time holds the import (some 40 ms)
 from bench import freespace, geometry, tangents
 from bench.geometry import Ellipses
 from bench.metrics import collision_tol

@@ -426,7 +426,7 @@ def test_first_plan_imports_nothing():
     """A worker imports a planner's module before any run's clock starts, so what plan() needs
     must come with the module: the first plan in a fresh process, on a world the unreachability
     proof decides (enclosed_goal: shapely) and on one the search solves (u_trap), imports no
-    module. (shapely came with the first plan before, some 20 ms of its planning time.)"""
+    module. (shapely came with the first plan before: some 40 ms of its planning time.)"""
     import subprocess
     import sys
 
