@@ -50,14 +50,18 @@ __all__ = [
 # could reproduce the schedule, so these planners are driven by _roadmap_solve instead.
 # The roadmap stops growing when the budget left would just pay for its query (OMPL's
 # getPlannerData and the search here). That query is timed on this machine: once, on the roadmap
-# as it is when it first holds QUERY_CALIBRATION_MILESTONES milestones, and scaled to n
-# milestones as n log n (getPlannerData's ordered maps, the search's heap). Until then, and on a
+# as it is when it first holds QUERY_CALIBRATION_MILESTONES milestones, and scaled to the
+# roadmap's edges (its work is per edge: getPlannerData's copy, the edge lists, the weights, the
+# search; 0.8-1.2 us an edge from 1,000 to 45,000 milestones, PRM's k = 10 and PRM*'s growing k
+# alike, where n log n over-counted PRM's query 1.3-1.5 times and under-counted PRM*'s 0.7-0.8
+# times). Until then, and on a
 # budget too short to reach it, QUERY_COST_PER_MILESTONE CPU seconds a milestone stand in: the
 # query's cost on a slower machine (1.4e-5 at 2,400 milestones to 2.4e-5 at 11,000 on u_trap and
 # long_wall), 2-3 times its cost on a fast one (7.3e-6 to 1.1e-5), where a roadmap stopped by
 # it alone used half its budget.
 QUERY_COST_PER_MILESTONE = 2.5e-5
 QUERY_CALIBRATION_MILESTONES = 1000
+EDGE_RECOUNT = 1.25  # the roadmap's edges are counted again once its milestones grew this much
 ROADMAP_CHUNK = 200  # termination checks per growing phase (half as many per expanding phase)
 THREADED_PLANNERS = frozenset({"PRM", "PRMstar", "LazyPRM", "LazyPRMstar", "SPARS", "SPARStwo"})
 
@@ -734,10 +738,14 @@ def _roadmap_solve(ob, og, si, ss, planner, should_stop, checker, start, goal, t
             c_query = time.process_time()
             parts: dict[str, Any] = {}
             n, _ = _roadmap_query(ob, si, planner, checker, query, star, parts)
-            query_model.update(milestones=n, cpu_time=time.process_time() - c_query,
+            edges = planner.edgeCount()
+            query_model.update(milestones=n, edges=edges, cpu_time=time.process_time() - c_query,
                                connect_cpu_time=parts.get("connect_cpu_time", 0.0), k=parts.get("connect_k", 10),
                                star=star)
             timings["query_calibration"] = dict(query_model)
+            query_model["counted"] = (n, edges)
+        elif query_model and planner.milestoneCount() >= EDGE_RECOUNT * query_model["counted"][0]:
+            query_model["counted"] = (planner.milestoneCount(), planner.edgeCount())
 
     t_query, c_query = time.perf_counter(), time.process_time()
     timings["query_cpu_estimate"] = _query_cpu_estimate(query_model, planner.milestoneCount())
@@ -758,20 +766,31 @@ def _roadmap_solve(ob, og, si, ss, planner, should_stop, checker, start, goal, t
 
 def _query_cpu_estimate(model: dict, n: int) -> float:
     """CPU seconds a roadmap query of ``n`` milestones is expected to take on this machine, or
-    QUERY_COST_PER_MILESTONE a milestone before the query was timed. Of the timed query, the
-    exact checks of the start's and the goal samples' connections cost what the covers make
-    them cost, whatever the roadmap's size: they scale with the connections tried (k: 10 for
-    PRM, e (1 + 1/d) log n for PRM*); the rest (reading the roadmap, the search) scales as
-    n log n. (Scaled whole, a query whose checks are dear in a cluttered world was
-    overestimated 4 times at 14,000 milestones, and the roadmap stopped at 0.57 of its budget.)"""
+    QUERY_COST_PER_MILESTONE a milestone before the query was timed. Of the
+    timed query, the exact checks of the start's and the goal samples' connections cost what the
+    covers make them cost, whatever the roadmap's size: they scale with the connections tried (k:
+    10 for PRM, e (1 + 1/d) log n for PRM*); the rest (OMPL's copy of the roadmap, its edge
+    lists, the weights, the search) scales with the edges. (Scaled whole, a query whose checks
+    are dear in a cluttered world was overestimated 4 times at 14,000 milestones, and the roadmap
+    stopped at 0.57 of its budget; scaled as n log n, PRM's query was over-counted 1.3-1.5 times
+    and PRM*'s, whose edges grow as n log n, under-counted 0.7-0.8 times.)"""
     if not model:
         return QUERY_COST_PER_MILESTONE * n
-    nc = max(int(model["milestones"]), 2)
-    n = max(n, 2)
     connect = float(model.get("connect_cpu_time", 0.0))
-    k = _connections(n, bool(model.get("star")))
+    k = _connections(max(n, 2), bool(model.get("star")))
     rest = max(model["cpu_time"] - connect, 0.0)
-    return connect * k / max(int(model.get("k", 10)), 1) + rest * (n * math.log(n)) / (nc * math.log(nc))
+    return connect * k / max(int(model.get("k", 10)), 1) + rest * _edges(model, n) / max(int(model["edges"]), 1)
+
+
+def _edges(model: dict, n: int) -> float:
+    """The roadmap's edges at ``n`` milestones: the last count (``model["counted"]``: milestones,
+    edges; taken again by _roadmap_solve once the roadmap has grown EDGE_RECOUNT times, since
+    OMPL's edgeCount walks every edge: 0.2 ms at 10,000 milestones) grown as the connections
+    tried, n k(n): the edges per connection tried drift by 1-6 % from 1,000 to 45,000 milestones
+    on open worlds and 15-38 % in a hard maze, where a denser roadmap's short tries succeed more."""
+    m, e = model.get("counted", (model["milestones"], model["edges"]))
+    m, n, star = max(int(m), 2), max(n, 2), bool(model.get("star"))
+    return e * (n * _connections(n, star)) / (m * _connections(m, star))
 
 
 def _connections(n: int, star: bool) -> int:
@@ -780,19 +799,27 @@ def _connections(n: int, star: bool) -> int:
     return math.ceil(math.e * (1.0 + 1.0 / 2.0) * math.log(n)) if star else 10
 
 
+_KEPT_ROADMAP: list = []  # the last query's PlannerData (see _roadmap_query)
+
+
 def _roadmap_query(ob, si, planner, checker, query, star: bool, timings: dict):
     """The roadmap's shortest path from ``query[0]`` (the start) to any of ``query[1:]`` (the
     goal samples): ``(milestones, [(x, y), ...])``, or ``(milestones, None)`` without one."""
     t_query, c_query = time.perf_counter(), time.process_time()
     data = ob.PlannerData(si)
     planner.getPlannerData(data)
+    # kept, not freed on return: freeing OMPL's copy of a large roadmap (35-50 ms at 23,000-44,000
+    # milestones) is work the budget would pay for nothing in a child that ends with os._exit; one
+    # copy at most is held (the next query's replaces it)
+    _KEPT_ROADMAP[:] = [data]
     timings["planner_data"] = time.perf_counter() - t_query
     timings["planner_data_cpu"] = time.process_time() - c_query
     n = data.numVertices()
     if n == 0:
         return n, None
-    states = [data.getVertex(i).getState() for i in range(n)]
-    pts = np.array([(s[0], s[1]) for s in states], dtype=float).reshape(-1, 2)
+    vertex = data.getVertex
+    pts = np.fromiter(itertools.chain.from_iterable((s[0], s[1]) for s in (vertex(i).getState() for i in range(n))),
+                      dtype=float, count=2 * n).reshape(n, 2)
     edge_lists = [data.getEdges(i) for i in range(n)]
     counts = np.fromiter(map(len, edge_lists), dtype=int, count=n)
     rows = np.repeat(np.arange(n), counts)
@@ -818,7 +845,8 @@ def _roadmap_query(ob, si, planner, checker, query, star: bool, timings: dict):
     allp = np.vstack([pts, np.array(query)])
     rows_a = np.concatenate([rows, np.array(query_rows, dtype=int)])
     cols_a = np.concatenate([cols, np.array(query_cols, dtype=int)])
-    w = np.hypot(*(allp[rows_a] - allp[cols_a]).T) if len(rows_a) else np.zeros(0)
+    x, y = allp[:, 0].copy(), allp[:, 1].copy()  # contiguous: the same differences, half the time
+    w = np.hypot(x[rows_a] - x[cols_a], y[rows_a] - y[cols_a])
     w = np.maximum(w, 1e-300)  # a zero weight would read as "no edge"
     m = len(allp)
     graph = csr_matrix((w, (rows_a, cols_a)), shape=(m, m))

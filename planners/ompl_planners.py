@@ -64,8 +64,9 @@ __all__ = [
 VERSION = "1"
 # The roadmap planners (worker.THREADED_PLANNERS): 2 since their roadmap stops growing by the
 # query's cost timed on the machine, not by a fixed cost per milestone (a larger roadmap in the
-# same budget: a stored run of version 1 is not the same run).
-ROADMAP_VERSION = "2"
+# same budget: a stored run of version 1 is not the same run); 3 since that timing is scaled by
+# the roadmap's edges instead of n log n and the query costs less (another roadmap again).
+ROADMAP_VERSION = "3"
 _DESCRIPTIONS = {
     "RRTstar": "RRT* (Karaman & Frazzoli 2011), asymptotically optimal",
     "InformedRRTstar": "Informed RRT* (Gammell et al. 2014): RRT* sampling the ellipse of improvement",

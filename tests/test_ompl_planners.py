@@ -627,7 +627,7 @@ def test_small_cover_sets_use_the_plain_loop():
 # -- one budget semantics -------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("planner", ["ompl_rrtstar", "ompl_prm", "ompl_rrtstar_dubins", "ompl:InformedRRTstar"])
+@pytest.mark.parametrize("planner", ["ompl_rrtstar", "ompl_prm", "ompl:PRMstar", "ompl_rrtstar_dubins", "ompl:InformedRRTstar"])
 def test_anytime_planners_use_the_whole_budget_by_default(registry, planner):
     w = world("u_trap")
     budget = 0.2
@@ -635,13 +635,14 @@ def test_anytime_planners_use_the_whole_budget_by_default(registry, planner):
     assert r.trace["settings"]["iterations"] == 0
     assert r.trace["stopped_by"] == "time" and r.trace["reproducible"] is False
     # CPU seconds of the solve: the budget (checked once per iteration, so a hair over). PRM
-    # stops growing its roadmap when the budget left pays for its query, as timed on this
-    # machine (scaled from the roadmap of 1,000 milestones as n log n, which overestimates a
-    # larger roadmap's query a little), so it ends somewhat early by its own estimate, and late
-    # by as much as the estimate falls short; a fixed cost per milestone, the code before,
-    # used 0.52 of this budget on a machine 2-3 times faster than the one it was measured on.
+    # and PRM* stop growing their roadmap when the budget left pays for its query, as timed on
+    # this machine (scaled from the roadmap of 1,000 milestones by its edges), so they end
+    # early by as much as the estimate runs over, and late by as much as it falls short; a fixed
+    # cost per milestone, the code before that, used 0.52 of this budget on a machine 2-3 times
+    # faster than the one it was measured on, and n log n scaling 0.83-0.91 (PRM) and 1.06-1.15
+    # (PRM*) of 1 s.
     used = r.trace["solve_cpu_time"] / budget
-    if planner == "ompl_prm":
+    if planner in ("ompl_prm", "ompl:PRMstar"):
         roadmap = r.trace["roadmap"]
         assert roadmap["query_calibration"]["milestones"] >= worker.QUERY_CALIBRATION_MILESTONES
         assert roadmap["milestones"] > roadmap["query_calibration"]["milestones"]
@@ -650,18 +651,24 @@ def test_anytime_planners_use_the_whole_budget_by_default(registry, planner):
         assert used >= 1.0
 
 
-def test_the_roadmap_query_estimate_is_the_timed_query_scaled_as_n_log_n_but_its_connections():
+def test_the_roadmap_query_estimate_is_the_timed_query_scaled_by_the_edges_but_its_connections():
     assert worker._query_cpu_estimate({}, 4000) == pytest.approx(worker.QUERY_COST_PER_MILESTONE * 4000)
-    timed = {"milestones": 1000, "cpu_time": 0.008}
+    timed = {"milestones": 1000, "edges": 6000, "cpu_time": 0.008}
     assert worker._query_cpu_estimate(timed, 1000) == pytest.approx(0.008)
-    assert worker._query_cpu_estimate(timed, 8000) == pytest.approx(0.008 * 8 * math.log(8000) / math.log(1000))
+    # PRM's k is 10: its edges grow as the milestones
+    assert worker._query_cpu_estimate(timed, 8000) == pytest.approx(0.008 * 8)
     assert worker._query_cpu_estimate(timed, 0) >= 0.0
-    # the connections' exact checks cost the same on any roadmap; the rest scales as n log n
-    dear = {"milestones": 1000, "cpu_time": 0.03, "connect_cpu_time": 0.02, "k": 10}
-    assert worker._query_cpu_estimate(dear, 8000) == pytest.approx(0.02 + 0.01 * 8 * math.log(8000) / math.log(1000))
-    star = {**dear, "k": 29, "star": True}  # PRM*: k = ceil(e 1.5 ln n) connections a milestone
+    # from the last count of the edges: twice the edges per milestone seen, twice the cost
+    recounted = {**timed, "counted": (4000, 48000)}
+    assert worker._query_cpu_estimate(recounted, 4000) == pytest.approx(0.008 * 8)
+    assert worker._query_cpu_estimate(recounted, 8000) == pytest.approx(0.008 * 16)
+    # the connections' exact checks cost the same on any roadmap; the rest scales with the edges
+    dear = {"milestones": 1000, "edges": 6000, "cpu_time": 0.03, "connect_cpu_time": 0.02, "k": 10}
+    assert worker._query_cpu_estimate(dear, 8000) == pytest.approx(0.02 + 0.01 * 8)
+    # PRM*: k = ceil(e 1.5 ln n) connections a milestone, so its edges grow as n k(n)
+    star = {**dear, "k": 29, "star": True}
     k = math.ceil(math.e * 1.5 * math.log(8000))
-    assert worker._query_cpu_estimate(star, 8000) == pytest.approx(0.02 * k / 29 + 0.01 * 8 * math.log(8000) / math.log(1000))
+    assert worker._query_cpu_estimate(star, 8000) == pytest.approx(0.02 * k / 29 + 0.01 * 8 * k / 29)
 
 
 @pytest.mark.parametrize("planner", ["ompl_prm", "ompl:PRMstar"])
@@ -714,7 +721,8 @@ def test_budget_iterations_gives_identical_paths_on_two_runs(tmp_path):
 
 
 def test_the_roadmap_planners_say_their_roadmap_stops_by_the_timed_query(registry):
-    # Version 2: a stored run of version 1 (a fixed query cost per milestone) is another run.
-    assert registry.get("ompl_prm").version == registry.get("ompl:PRM").version == "2"
-    assert registry.get("ompl:PRMstar").version == "2"
+    # Version 3: a stored run of version 1 (a fixed query cost per milestone) or 2 (the timed
+    # query scaled as n log n) is another run.
+    assert registry.get("ompl_prm").version == registry.get("ompl:PRM").version == "3"
+    assert registry.get("ompl:PRMstar").version == "3"
     assert registry.get("ompl_rrtstar").version == registry.get("ompl:RRTConnect").version == "1"
