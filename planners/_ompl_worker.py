@@ -51,10 +51,8 @@ __all__ = [
 # The roadmap stops growing when the budget left would just pay for its query (OMPL's
 # getPlannerData and the search here). That query is timed on this machine: once, on the roadmap
 # as it is when it first holds QUERY_CALIBRATION_MILESTONES milestones, and scaled to the
-# roadmap's edges (its work is per edge: getPlannerData's copy, the edge lists, the weights, the
-# search; 0.8-1.2 us an edge from 1,000 to 45,000 milestones, PRM's k = 10 and PRM*'s growing k
-# alike, where n log n over-counted PRM's query 1.3-1.5 times and under-counted PRM*'s 0.7-0.8
-# times). Until then, and on a
+# roadmap's edges (its work is per edge: getPlannerData's copy, times log n for its ordered map,
+# the edge lists, the weights, the search; see _query_cpu_estimate). Until then, and on a
 # budget too short to reach it, QUERY_COST_PER_MILESTONE CPU seconds a milestone stand in: the
 # query's cost on a slower machine (1.4e-5 at 2,400 milestones to 2.4e-5 at 11,000 on u_trap and
 # long_wall), 2-3 times its cost on a fast one (7.3e-6 to 1.1e-5), where a roadmap stopped by
@@ -740,6 +738,7 @@ def _roadmap_solve(ob, og, si, ss, planner, should_stop, checker, start, goal, t
             n, _ = _roadmap_query(ob, si, planner, checker, query, star, parts)
             edges = planner.edgeCount()
             query_model.update(milestones=n, edges=edges, cpu_time=time.process_time() - c_query,
+                               planner_data_cpu=parts.get("planner_data_cpu", 0.0),
                                connect_cpu_time=parts.get("connect_cpu_time", 0.0), k=parts.get("connect_k", 10),
                                star=star)
             timings["query_calibration"] = dict(query_model)
@@ -769,17 +768,24 @@ def _query_cpu_estimate(model: dict, n: int) -> float:
     QUERY_COST_PER_MILESTONE a milestone before the query was timed. Of the
     timed query, the exact checks of the start's and the goal samples' connections cost what the
     covers make them cost, whatever the roadmap's size: they scale with the connections tried (k:
-    10 for PRM, e (1 + 1/d) log n for PRM*); the rest (OMPL's copy of the roadmap, its edge
-    lists, the weights, the search) scales with the edges. (Scaled whole, a query whose checks
-    are dear in a cluttered world was overestimated 4 times at 14,000 milestones, and the roadmap
-    stopped at 0.57 of its budget; scaled as n log n, PRM's query was over-counted 1.3-1.5 times
-    and PRM*'s, whose edges grow as n log n, under-counted 0.7-0.8 times.)"""
+    10 for PRM, e (1 + 1/d) log n for PRM*). OMPL's copy of the roadmap (getPlannerData) looks
+    up both ends of every edge in an ordered map of the vertices: it scales as edges x log n. The
+    rest (the edge lists, the weights, the search) scales with the edges. (Scaled whole, a query
+    whose checks are dear in a cluttered world was overestimated 4 times at 14,000 milestones,
+    and the roadmap stopped at 0.57 of its budget; scaled as n log n, PRM's query was
+    over-counted 1.3-1.5 times and PRM*'s, whose edges grow as n log n, under-counted 0.7-0.8
+    times; scaled by the edges alone, both were under-counted some 10 %: getPlannerData's cost
+    per edge grew 1.6-2 times from 1,000 to 45,000 milestones, the rest's fell 0.6-0.7 times.)"""
     if not model:
         return QUERY_COST_PER_MILESTONE * n
     connect = float(model.get("connect_cpu_time", 0.0))
     k = _connections(max(n, 2), bool(model.get("star")))
     rest = max(model["cpu_time"] - connect, 0.0)
-    return connect * k / max(int(model.get("k", 10)), 1) + rest * _edges(model, n) / max(int(model["edges"]), 1)
+    copy = min(float(model.get("planner_data_cpu", 0.0)), rest)
+    nc = max(int(model["milestones"]), 2)
+    grown = _edges(model, n) / max(int(model["edges"]), 1)
+    return (connect * k / max(int(model.get("k", 10)), 1) + copy * grown * math.log(max(n, 2)) / math.log(nc)
+            + (rest - copy) * grown)
 
 
 def _edges(model: dict, n: int) -> float:

@@ -669,6 +669,13 @@ def test_the_roadmap_query_estimate_is_the_timed_query_scaled_by_the_edges_but_i
     star = {**dear, "k": 29, "star": True}
     k = math.ceil(math.e * 1.5 * math.log(8000))
     assert worker._query_cpu_estimate(star, 8000) == pytest.approx(0.02 * k / 29 + 0.01 * 8 * k / 29)
+    # OMPL's copy of the roadmap (getPlannerData) looks both ends of an edge up in an ordered map:
+    # edges x log n
+    copied = {**dear, "planner_data_cpu": 0.004}
+    assert worker._query_cpu_estimate(copied, 8000) == pytest.approx(
+        0.02 + 0.004 * 8 * math.log(8000) / math.log(1000) + 0.006 * 8)
+    assert worker._query_cpu_estimate({**dear, "planner_data_cpu": 0.5}, 8000) == pytest.approx(
+        0.02 + 0.01 * 8 * math.log(8000) / math.log(1000))  # no more than the rest of the query
 
 
 @pytest.mark.parametrize("planner", ["ompl_prm", "ompl:PRMstar"])
