@@ -765,10 +765,10 @@ def _roadmap_solve(ob, og, si, ss, planner, should_stop, checker, start, goal, t
 
 def _query_cpu_estimate(model: dict, n: int) -> float:
     """CPU seconds a roadmap query of ``n`` milestones is expected to take on this machine, or
-    QUERY_COST_PER_MILESTONE a milestone before the query was timed. Of the
-    timed query, the exact checks of the start's and the goal samples' connections cost what the
-    covers make them cost, whatever the roadmap's size: they scale with the connections tried (k:
-    10 for PRM, e (1 + 1/d) log n for PRM*). OMPL's copy of the roadmap (getPlannerData) looks
+    QUERY_COST_PER_MILESTONE a milestone before the query was timed. Of the timed query, the
+    exact checks of the start's and the goal samples' connections cost what the covers make them
+    cost, whatever the roadmap's size: they scale with the connections tried (k: 10 for PRM,
+    e (1 + 1/d) log n for PRM*). OMPL's copy of the roadmap (getPlannerData) looks
     up both ends of every edge in an ordered map of the vertices: it scales as edges x log n. The
     rest (the edge lists, the weights, the search) scales with the edges. (Scaled whole, a query
     whose checks are dear in a cluttered world was overestimated 4 times at 14,000 milestones,
