@@ -742,9 +742,9 @@ def _roadmap_solve(ob, og, si, ss, planner, should_stop, checker, start, goal, t
                                connect_cpu_time=parts.get("connect_cpu_time", 0.0), k=parts.get("connect_k", 10),
                                star=star)
             timings["query_calibration"] = dict(query_model)
-            query_model["counted"] = (n, edges)
+            _count_edges(query_model, n, edges)
         elif query_model and planner.milestoneCount() >= EDGE_RECOUNT * query_model["counted"][0]:
-            query_model["counted"] = (planner.milestoneCount(), planner.edgeCount())
+            _count_edges(query_model, planner.milestoneCount(), planner.edgeCount())
 
     t_query, c_query = time.perf_counter(), time.process_time()
     timings["query_cpu_estimate"] = _query_cpu_estimate(query_model, planner.milestoneCount())
@@ -778,25 +778,37 @@ def _query_cpu_estimate(model: dict, n: int) -> float:
     per edge grew 1.6-2 times from 1,000 to 45,000 milestones, the rest's fell 0.6-0.7 times.)"""
     if not model:
         return QUERY_COST_PER_MILESTONE * n
+    per_try, per_copy, per_rest = model.get("coefficients") or _coefficients(model)
+    n = max(n, 2)
+    k = _connections(n, bool(model.get("star")))
+    return per_try * k + n * k * (per_copy * math.log(n) + per_rest)
+
+
+def _coefficients(model: dict) -> tuple[float, float, float]:
+    """The estimate's constants, so that it is ``a k + n k (b ln n + c)`` at n milestones (it is
+    evaluated at every termination check): ``a`` the connection checks' CPU per connection
+    tried; ``b`` and ``c`` getPlannerData's and the rest's CPU per edge, per connection tried
+    since the last count of the edges (``model["counted"]``: milestones, edges; taken again by
+    _roadmap_solve once the roadmap has grown EDGE_RECOUNT times, since OMPL's edgeCount walks
+    every edge: 0.2 ms at 10,000 milestones). Between counts the edges grow as the connections
+    tried, n k(n): the edges per connection tried drift by 1-6 % from 1,000 to 45,000 milestones
+    on open worlds and 15-38 % in a hard maze, where a denser roadmap's short tries succeed more."""
+    star = bool(model.get("star"))
     connect = float(model.get("connect_cpu_time", 0.0))
-    k = _connections(max(n, 2), bool(model.get("star")))
     rest = max(model["cpu_time"] - connect, 0.0)
     copy = min(float(model.get("planner_data_cpu", 0.0)), rest)
     nc = max(int(model["milestones"]), 2)
-    grown = _edges(model, n) / max(int(model["edges"]), 1)
-    return (connect * k / max(int(model.get("k", 10)), 1) + copy * grown * math.log(max(n, 2)) / math.log(nc)
-            + (rest - copy) * grown)
+    m, e = model.get("counted", (nc, model["edges"]))
+    m = max(int(m), 2)
+    edges_per_try = e / (m * _connections(m, star)) / max(int(model["edges"]), 1)
+    return (connect / max(int(model.get("k", 10)), 1), copy * edges_per_try / math.log(nc),
+            (rest - copy) * edges_per_try)
 
 
-def _edges(model: dict, n: int) -> float:
-    """The roadmap's edges at ``n`` milestones: the last count (``model["counted"]``: milestones,
-    edges; taken again by _roadmap_solve once the roadmap has grown EDGE_RECOUNT times, since
-    OMPL's edgeCount walks every edge: 0.2 ms at 10,000 milestones) grown as the connections
-    tried, n k(n): the edges per connection tried drift by 1-6 % from 1,000 to 45,000 milestones
-    on open worlds and 15-38 % in a hard maze, where a denser roadmap's short tries succeed more."""
-    m, e = model.get("counted", (model["milestones"], model["edges"]))
-    m, n, star = max(int(m), 2), max(n, 2), bool(model.get("star"))
-    return e * (n * _connections(n, star)) / (m * _connections(m, star))
+def _count_edges(model: dict, n: int, edges: int) -> None:
+    """Record a count of the roadmap's edges and the estimate's constants from it."""
+    model["counted"] = (n, edges)
+    model["coefficients"] = _coefficients(model)
 
 
 def _connections(n: int, star: bool) -> int:
